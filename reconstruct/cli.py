@@ -12,22 +12,41 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from . import __version__
+from . import __version__, cli_common
 from .errors import InputError
 from .report import check_output_path
 
-app = typer.Typer(add_completion=False, no_args_is_help=True,
+# Plain (click) help: option texts print literally ([solver] stays [solver]) and flags carry no <bool> placeholder.
+CONTEXT = {"help_option_names": ["-h", "--help"]}
+app = typer.Typer(add_completion=True, no_args_is_help=True, rich_markup_mode=None, context_settings=CONTEXT,
+                  pretty_exceptions_enable=False,
                   help="Forensic exterior ballistics: simulate, reconstruct, diagnose.")
-bullets_app = typer.Typer(no_args_is_help=True, help="The bullet database (bullets_db/).")
+bullets_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, context_settings=CONTEXT,
+                          help="The bullet database (bullets_db/).")
 app.add_typer(bullets_app, name="bullets")
 
-out = Console()
-err = Console(stderr=True)
+out = cli_common.out
+err = cli_common.err
 
 
-def _fail(exc: Exception, code: int = 2):
-    err.print(f"[bold red]error:[/] {exc}", highlight=False)
-    raise typer.Exit(code)
+def _fail(exc: Exception, code: int = 2, json_out: bool = False):
+    cli_common.fail(exc, code, json_out=json_out)
+
+
+def _print_version(value: bool):
+    if value:
+        print(f"reconstruct {__version__}")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _main_options(
+    version_flag: bool = typer.Option(False, "--version", "-V", is_eager=True, callback=_print_version,
+                                      help="print the version and exit"),
+    debug: bool = typer.Option(False, "--debug", help="show the traceback of an internal error (a bug)"),
+):
+    """Forensic exterior ballistics: simulate, reconstruct, diagnose."""
+    cli_common.state["debug"] = debug
 
 
 @app.command()
@@ -300,9 +319,70 @@ def _register_optional():
 _register_optional()
 
 
-def main():  # pragma: no cover
-    app()
+class Terminated(BaseException):
+    """SIGTERM, raised like KeyboardInterrupt so that every cleanup path (temporary outputs) runs."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """The console entry point: no traceback ever reaches the user (exit 70 names a bug, --debug shows it)."""
+    import os
+    import signal
+    import sys
+    import traceback
+
+    from typer._click.exceptions import ClickException  # typer 0.29 vendors click
+
+    args = list(sys.argv[1:] if argv is None else argv)
+    json_out = "--json" in args
+    debug = "--debug" in args or os.environ.get("RECONSTRUCT_DEBUG") == "1"
+    try:
+        signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread (tests calling main() from a worker)
+        pass
+    try:
+        rv = app(args=args, prog_name="reconstruct", standalone_mode=False)
+        return int(rv or 0) if isinstance(rv, int) else 0
+    except typer.Exit as exc:
+        return exc.exit_code
+    except SystemExit as exc:  # Rich on a broken pipe, sys.exit in a library
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    except ClickException as exc:  # usage errors: unknown option, missing argument
+        exc.show()
+        if json_out:
+            cli_common.print_json_error(exc, "usage", exc.exit_code)
+        return exc.exit_code
+    except (KeyboardInterrupt, typer.Abort):
+        cli_common.say_error("interrupted, nothing written")
+        return cli_common.EXIT_SIGINT
+    except Terminated:
+        cli_common.say_error("terminated, nothing written")
+        return cli_common.EXIT_SIGTERM
+    except InputError as exc:  # a command that let one through: still bad input, not a bug
+        cli_common.say_error(str(exc))
+        if json_out:
+            cli_common.print_json_error(exc)
+        return cli_common.EXIT_INPUT
+    except BrokenPipeError:  # `reconstruct ... | head`
+        return 0
+    except Exception as exc:
+        if debug or cli_common.state["debug"]:
+            traceback.print_exc()
+        cli_common.say_error(f"internal error ({type(exc).__name__}: {exc}); this is a bug in reconstruct. "
+                             "Run again with --debug (reconstruct --debug COMMAND ...) to see the traceback, "
+                             "and please report it.")
+        if json_out:
+            cli_common.print_json_error(exc, "internal", cli_common.EXIT_INTERNAL)
+        return cli_common.EXIT_INTERNAL
+
+
+def run() -> None:  # pragma: no cover - the console script
+    import sys
+    sys.exit(main())
 
 
 if __name__ == "__main__":  # pragma: no cover
-    main()
+    run()
