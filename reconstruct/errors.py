@@ -14,8 +14,17 @@ class InputError(Exception):
         self.source = source or "input"
         self.field = field
         self.expected = expected
-        self.got = got
+        self.got = got = _as_typed(got)
         msg = f"{self.source}: field '{field}': expected {expected}"
         if got is not None:
             msg += f", got {got!r}"
         super().__init__(msg)
+
+
+def _as_typed(v):
+    """What the user typed, not an internal repr: numpy scalars and arrays as plain numbers and lists."""
+    if hasattr(v, "tolist") and type(v).__module__ == "numpy":
+        return v.tolist()
+    if isinstance(v, (list, tuple)) and any(type(x).__module__ == "numpy" for x in v):
+        return type(v)(_as_typed(x) for x in v)
+    return v
