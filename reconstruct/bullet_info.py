@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from rich.markup import escape
 
 from . import bullets, drag
 from .units import FT, GRAIN, INCH
@@ -28,8 +29,11 @@ def bullet_details(bullet_id: str) -> dict:
         "bc_bands": [{"bc": b.bc, "min_velocity_mps": b.min_velocity, "min_velocity_fps": b.min_velocity / FT,
                       "form_factor": p.sectional_density / b.bc} for b in p.bc_bands],
         "drag": p.drag.label,
+        "bc_sigma": getattr(p, "bc_sigma", None),
+        "bc_sigma_meaning": "relative standard uncertainty of the BC (drag); `solve` samples it",
         "sources": list(d.get("sources", [])),
         "notes": d.get("notes", ""),
+        "file": str(bullets.entry_path(bullet_id)),
     }
     mach = np.array(SHOW_MACH)
     rows = []
@@ -53,12 +57,14 @@ def bullet_details(bullet_id: str) -> dict:
             f"{paper.drag.average_cd(4.0):.4f} ({diff:+.0f} %). The G7 form factor of the correct curve is not "
             f"constant: i7 = {rows[0]['i7']:.3f} at Mach {rows[0]['mach']:g} and {rows[-3]['i7']:.3f} at Mach "
             f"{rows[-3]['mach']:g}.")
-    return info
+    return bullets.tidy(info)
 
 
 def print_details(info: dict, console) -> None:
     from rich.table import Table
-    console.print(f"[bold]{info['name']}[/]  ({info['id']}; {info['calibre']}; aliases {', '.join(info['aliases']) or '—'})")
+    console.print(f"[bold]{escape(info['name'])}[/]  ({escape(info['id'])}; {escape(str(info['calibre']))}; "
+                  f"aliases {escape(', '.join(info['aliases'])) or '—'})")
+    console.print(f"file {escape(info['file'])}", highlight=False)
     console.print(f"mass {info['mass_gr']:.1f} gr ({info['mass_kg'] * 1000:.3f} g), diameter {info['diameter_in']:.3f} in, "
                   f"sectional density {info['sectional_density_lb_in2']:.4f} lb/in²")
     if info["length_m"]:
@@ -74,6 +80,11 @@ def print_details(info: dict, console) -> None:
         console.print(t)
     elif info["bc"]:
         console.print(f"BC {info['bc']:.3f} lb/in² ({info['drag_function']})")
+    if info["bc_sigma"] is None:
+        console.print("BC uncertainty (bc_sigma): not stated — a solve takes the drag as exact")
+    else:
+        console.print(f"BC uncertainty (bc_sigma): {100 * info['bc_sigma']:.1f} % relative, one standard deviation "
+                      "(sampled by `solve`)")
     t = Table(title=f"Cd and form factors against Mach — {info['drag']}")
     cols = ["Mach", "Cd", "i7 (vs G7)", "i1 (vs G1)"]
     if "cd_seed002_mode" in info["cd_vs_mach"][0]:
@@ -89,7 +100,11 @@ def print_details(info: dict, console) -> None:
     console.print(f"average Cd over Mach 0–4 (seed 002 Table 3 quantity): {info['average_cd_mach_0_4']:.4f}")
     if "seed002_comment" in info:
         console.print(info["seed002_comment"])
-    for s in info["sources"]:
-        console.print(f"source: {s.get('what', '')}: {s.get('citation', '')} {s.get('url', '')}")
+    console.print("[bold]Sources[/]")
+    for j, s in enumerate(info["sources"], 1):
+        console.print(f"[{j}] {escape(str(s.get('what', '')))}", highlight=False)
+        for key in ("citation", "author", "title", "year", "report", "doi", "url", "notes"):
+            if s.get(key):
+                console.print(f"    {key}: {escape(str(s[key]))}", highlight=False)
     if info["notes"]:
-        console.print(f"notes: {info['notes']}")
+        console.print(f"notes: {escape(str(info['notes']))}", highlight=False)

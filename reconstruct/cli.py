@@ -21,9 +21,6 @@ CONTEXT = {"help_option_names": ["-h", "--help"]}
 app = typer.Typer(add_completion=True, no_args_is_help=True, rich_markup_mode=None, context_settings=CONTEXT,
                   pretty_exceptions_enable=False,
                   help="Forensic exterior ballistics: simulate, reconstruct, diagnose.")
-bullets_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, context_settings=CONTEXT,
-                          help="The bullet database (bullets_db/).")
-app.add_typer(bullets_app, name="bullets")
 
 out = cli_common.out
 err = cli_common.err
@@ -44,9 +41,15 @@ def _main_options(
     version_flag: bool = typer.Option(False, "--version", "-V", is_eager=True, callback=_print_version,
                                       help="print the version and exit"),
     debug: bool = typer.Option(False, "--debug", help="show the traceback of an internal error (a bug)"),
+    bullets_db: Optional[list[Path]] = typer.Option(
+        None, "--bullets-db", metavar="DIR",
+        help="a folder of your own bullet files, used beside the shipped database (repeatable; also "
+             "$RECONSTRUCT_BULLETS_DB, a list separated by ':' (';' on Windows))"),
 ):
     """Forensic exterior ballistics: simulate, reconstruct, diagnose."""
     cli_common.state["debug"] = debug
+    from . import bullets
+    bullets.configure(bullets_db or [])
 
 
 @app.command()
@@ -227,65 +230,6 @@ def _print_simulation(s, tr, result):
         out.print(f"note: {n}")
 
 
-@bullets_app.command("list")
-def bullets_list(
-    json_out: bool = typer.Option(False, "--json"),
-    calibre: Optional[str] = typer.Option(None, "--calibre", help="filter by calibre label, e.g. '.308' or '9 mm'"),
-    search: Optional[str] = typer.Option(None, "--search", help="text to look for in id, name or aliases"),
-):
-    """List the bullets in bullets_db/."""
-    from . import bullets, report
-    try:
-        rows = [bullets.summary_row(b) for b in bullets.list_ids()]
-    except InputError as exc:
-        _fail(exc)
-    if calibre:
-        c = calibre.lower().replace(" ", "")
-        rows = [r for r in rows if c in str(r["calibre"]).lower().replace(" ", "")]
-    if search:
-        q = search.lower()
-        rows = [r for r in rows if q in r["id"].lower() or q in r["name"].lower()
-                or any(q in a.lower() for a in r["aliases"])]
-    if json_out:
-        print(report.dumps(rows))
-        return
-    t = Table(title=f"bullets_db — {len(rows)} bullets")
-    wide = out.width >= 140
-    t.add_column("id", overflow="fold")
-    t.add_column("calibre", overflow="fold")
-    t.add_column("mass (gr)", justify="right", min_width=6)
-    t.add_column("BC", overflow="fold")
-    t.add_column("fn", min_width=3)
-    if wide:
-        t.add_column("name")
-        t.add_column("aliases")
-    for r in rows:
-        cells = [r["id"], r["calibre"], f"{r['mass_gr']:.1f}", r["bc"], r["drag_function"]]
-        if wide:
-            cells += [r["name"], ", ".join(r["aliases"])]
-        t.add_row(*cells)
-    out.print(t)
-    if not wide:
-        out.print("(names and aliases: widen the terminal, use --json, or `reconstruct bullets show ID`)")
-
-
-@bullets_app.command("show")
-def bullets_show(bullet_id: str = typer.Argument(..., help="id or alias"),
-                 json_out: bool = typer.Option(False, "--json")):
-    """Show one bullet: BC data, sectional density, Cd and G7 form factor against Mach."""
-    from . import report
-    from .bullet_info import bullet_details
-    try:
-        info = bullet_details(bullet_id)
-    except InputError as exc:
-        _fail(exc)
-    if json_out:
-        print(report.dumps(info))
-        return
-    from .bullet_info import print_details
-    print_details(info, out)
-
-
 @app.command()
 def validate(json_out: bool = typer.Option(False, "--json"),
              only: Optional[str] = typer.Option(None, "--only", help="run one group, e.g. 'seed002-table4'"),
@@ -306,7 +250,7 @@ def validate(json_out: bool = typer.Option(False, "--json"),
 def _register_optional():
     """Commands that live in their own modules (one module, one job)."""
     import importlib
-    for mod in ("cli_solve", "cli_diagnose", "cli_firing_table", "cli_tui"):
+    for mod in ("cli_solve", "cli_diagnose", "cli_firing_table", "cli_tui", "cli_bullets", "cli_examples"):
         try:
             m = importlib.import_module(f"reconstruct.{mod}")
         except ModuleNotFoundError as exc:  # a command whose module is not part of this build
