@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -44,19 +44,118 @@ def plane_event(name: str, point, normal, terminal: bool = True) -> Event:
     return Event(name, lambda t, y, i: (y[:, 0:3] - p0) @ n, terminal=terminal, direction=-1)
 
 
+# ---- how far the path goes: the ground, or below the muzzle's height to the requested range ----------------------
+
+#: a path with no stated ground is followed at most this far below the muzzle (a drop of 1 km is far beyond any
+#: sighting question), and not below 1 km below sea level, where the air tables of the compiled point-mass
+#: engine (solvers/point_mass_fast.atmosphere_tables) and of the 6-DOF (1 km below the muzzle) end
+NO_GROUND_DEPTH_M = 1000.0
+AIR_TABLE_BOTTOM_M = -1000.0
+
+
+def requested_extent(shot: Shot) -> float | None:
+    """The farthest downrange distance the [model] asks for: max_range, else the largest of ranges; None if neither."""
+    m = shot.model
+    if m.max_range is not None:
+        return m.max_range
+    return max(m.ranges) if m.ranges else None
+
+
+def ground_stated(shot: Shot) -> bool:
+    """A ground below the muzzle is stated by a positive ``launch.muzzle_height``.
+
+    The default, 0, means no ground: a ballistic calculator's path that goes on below the line of departure
+    when the user asks for ranges beyond the return to muzzle height.
+    """
+    return shot.launch.muzzle_height > 0
+
+
+def continues_below(shot: Shot) -> bool:
+    """No ground is stated, and the [model] asks for a range or the shot is level or depressed (it never returns to
+    the muzzle's height): the path goes on below the muzzle's height, at most NO_GROUND_DEPTH_M.
+
+    Not for the rocket 6-DOF, whose engine always ends at the launcher's ground.
+    """
+    return (not ground_stated(shot) and shot.model.solver != "rocket-6dof"
+            and (requested_extent(shot) is not None or shot.launch.quadrant_elevation <= 0))
+
+
+def end_depth(shot: Shot) -> float:
+    """How far below the muzzle the path ends (m): the ground; with no ground and a requested range,
+    NO_GROUND_DEPTH_M (less for a muzzle within 1 km of the air tables' bottom)."""
+    if not continues_below(shot):
+        return shot.launch.muzzle_height
+    return max(min(NO_GROUND_DEPTH_M, getattr(shot.atmosphere, "altitude_m", 0.0) - AIR_TABLE_BOTTOM_M), 0.0)
+
+
 def standard_events(shot: Shot, *, ground: bool = True):
-    """Level (return to muzzle height), apex, Mach 1, ground plane and end-of-range events."""
+    """Level (return to muzzle height), apex, ground plane (see end_depth) and end-of-range events."""
     ev = [Event("level", lambda t, y, i: y[:, 1], direction=-1),
           Event("apex", lambda t, y, i: y[:, 4], direction=-1)]
     if ground:
-        h = shot.launch.muzzle_height
+        h = end_depth(shot)
         ev.append(Event("ground", lambda t, y, i: y[:, 1] + h, terminal=True, direction=-1))
-    max_range = shot.model.max_range
-    if shot.model.ranges and max_range is None:
-        max_range = max(shot.model.ranges)
+    max_range = requested_extent(shot)
     if max_range is not None:
         ev.append(Event("max_range", lambda t, y, i: y[:, 0] - max_range, terminal=True, direction=1))
     return ev
+
+
+def account_for_requests(shot: Shot, tr: Trajectory) -> Trajectory:
+    """Say how the path relates to what the [model] asked, in ``summary["end"]`` and the notes: continued below the
+    muzzle's height (no ground stated), where it ended below that height, and the requested ranges it did not
+    reach and why (``summary["unreached_ranges_m"]``, a list, empty if every one was reached)."""
+    s = tr.summary
+    if "unreached_ranges_m" in s:  # already accounted (a solver that calls back into this module)
+        return tr
+    m = shot.model
+    wanted = sorted(set(m.ranges or ()) | ({m.max_range} if m.max_range is not None else set()))
+    end_x = s.get("end_x_m")
+    tol = 1e-6 * max(1.0, abs(end_x or 0.0))
+    unreached = [float(r) for r in wanted if end_x is None or r > end_x + tol]
+    level_x = s.get("range_m")
+    went_below = level_x is not None and end_x is not None and end_x > level_x + tol
+    reason = _end_reason(shot, tr) if went_below or unreached else None
+    if went_below and continues_below(shot):
+        extent = requested_extent(shot)
+        if end_x >= extent - tol:
+            s["end"] = f"continued below muzzle height to the requested {extent:g} m (no ground stated)"
+            tr.notes.append(s["end"])
+        else:  # the note on the unreached ranges says it
+            s["end"] = f"continued below muzzle height (no ground stated), ended at x = {end_x:.1f} m: {reason}"
+    elif went_below:  # past the return to muzzle height, down to a stated ground (or max_range, max_time)
+        s["end"] = reason if "max_range" in reason else f"{reason} at x = {end_x:.1f} m"
+    elif level_x is None and end_x is not None:
+        s["end"] = f"never returned to muzzle height; {_end_reason(shot, tr)} at x = {end_x:.1f} m"
+    if unreached:
+        listed = ", ".join(f"{r:g} m" for r in unreached)
+        tr.notes.append(f"requested range{'s' if len(unreached) > 1 else ''} {listed} not reached: the path ended at "
+                        f"x = {end_x:.1f} m ({reason})")
+    s["unreached_ranges_m"] = unreached
+    return tr
+
+
+def _end_reason(shot: Shot, tr: Trajectory) -> str:
+    """Why the computed path ended, naming the input that decided it."""
+    for n in tr.notes:
+        if n.startswith("stopped at") or "non-finite" in n:
+            return n
+    s = tr.summary
+    m = shot.model
+    end_x, end_y = s.get("end_x_m"), s.get("end_y_m")
+    tol = 1e-6 * max(1.0, abs(end_x or 0.0))
+    if m.max_range is not None and end_x is not None and abs(end_x - m.max_range) <= tol:
+        return f"stopped at model.max_range {m.max_range:g} m"
+    depth = end_depth(shot)
+    if end_y is not None and abs(end_y + depth) <= 1e-6 * max(1.0, depth) + 1e-6:
+        if ground_stated(shot):
+            return f"reached the ground {depth:g} m below the muzzle (launch.muzzle_height)"
+        if continues_below(shot):
+            return f"fell {depth:g} m below the muzzle, the farthest a path with no stated ground is followed"
+        return "returned to muzzle height (no ground stated)"
+    if s.get("end_t_s") is not None and s["end_t_s"] >= m.max_time * (1 - 1e-9):
+        return f"stopped at model.max_time {m.max_time:g} s"
+    return "the end of the computed path"
 
 
 def simulate(shot: Shot) -> Trajectory:
@@ -64,13 +163,19 @@ def simulate(shot: Shot) -> Trajectory:
     solver = shot.model.solver
     if solver == "mpm":
         from .solvers.mpm import simulate_mpm
-        return simulate_mpm(shot)
+        return account_for_requests(shot, simulate_mpm(shot))
     if solver == "6dof":
         from .solvers.six_dof import simulate_6dof
-        return simulate_6dof(shot)
+        # the 6-DOF engine ends at its own ground plane: put it where end_depth says
+        deep = replace(shot, launch=replace(shot.launch, muzzle_height=end_depth(shot)))
+        return account_for_requests(shot, simulate_6dof(deep))
     if solver == "rocket-6dof":
         from .solvers.six_dof import simulate_rocket
-        return simulate_rocket(shot)
+        tr = simulate_rocket(shot)
+        if shot.model.ranges or shot.model.step_range or shot.model.step_time or shot.model.max_range is not None:
+            tr.notes.append("the rocket 6-DOF gives its integration steps to the ground: [model] ranges, step and "
+                            "max_range are not applied")
+        return account_for_requests(shot, tr)
     if solver == "flat-fire-analytic":
         return _simulate_flat_fire_analytic(shot)
     if solver == "point-mass-2d":
@@ -84,7 +189,7 @@ def simulate(shot: Shot) -> Trajectory:
     method = "dopri5" if m.method == "auto" else m.method
     sol = integrate(model, 0.0, y0, m.max_time, method=method, dt=m.dt, rtol=m.rtol, atol=m.atol,
                     max_step=m.max_step, events=events, record=True)
-    return _to_trajectory(shot, model, sol)
+    return _to_trajectory(shot, model, sol)  # accounts for the requested ranges
 
 
 # ---- the compiled fast path: same RK4, same tables, no Python per step ------------------------------------------
@@ -134,9 +239,10 @@ def _simulate_compiled(shot: Shot) -> Trajectory:
     from .solvers import point_mass_fast as fast
     m = shot.model
     w = shot.wind
-    max_range = m.max_range if m.max_range is not None else (max(m.ranges) if m.ranges else np.inf)
+    extent = requested_extent(shot)
+    max_range = np.inf if extent is None else extent
     y0 = initial_state(shot.launch.muzzle_velocity, shot.launch.quadrant_elevation)[0]
-    h = shot.launch.muzzle_height
+    h = end_depth(shot)
     T, Y = fast.path(shot.projectile, shot.atmosphere, y0, dt=m.dt, t_max=m.max_time, x_max=max_range,
                      y_floor=-h, wind=(w.tail, w.vertical, w.cross), gravity=m.gravity)
     model = PointMass(shot.projectile, shot.atmosphere, w, m.gravity)
@@ -191,7 +297,7 @@ def _simulate_compiled(shot: Shot) -> Trajectory:
     tr = Trajectory(times, states[:, 0:3], states[:, 3:6], mach, summary, "point-mass")
     if status_note:
         tr.notes.append(status_note)
-    return tr
+    return account_for_requests(shot, tr)
 
 
 def replace_model(shot: Shot, **kw) -> Shot:
@@ -199,22 +305,24 @@ def replace_model(shot: Shot, **kw) -> Shot:
     return replace(shot, model=replace(shot.model, **kw))
 
 
-def _output_times(shot: Shot, sol) -> np.ndarray:
+def _output_times(shot: Shot, sol, vx=lambda st: st[:, 3]) -> np.ndarray:
+    """Output times as the [model] asks: at ranges, every step of range or time, or the integrator's steps.
+    ``vx`` gives the downrange speed from the states (state 3 for the shot-frame solvers)."""
     ts, ys = sol.trajectory(0)
     m = shot.model
     t_end = float(sol.t[0])
     if m.ranges:
-        return _times_at_x(sol, np.array([r for r in m.ranges if r <= ys[-1, 0] + 1e-9]))
+        return _times_at_x(sol, np.array([r for r in m.ranges if r <= ys[-1, 0] + 1e-9]), vx)
     if m.step_range:
         xs = np.arange(0.0, ys[-1, 0] + 1e-9, m.step_range)
-        out = _times_at_x(sol, xs)
+        out = _times_at_x(sol, xs, vx)
         return np.unique(np.append(out, t_end))
     if m.step_time:
         return np.unique(np.append(np.arange(0.0, t_end, m.step_time), t_end))
     return ts  # the integrator's own steps
 
 
-def _times_at_x(sol, X) -> np.ndarray:
+def _times_at_x(sol, X, vx=lambda st: st[:, 3]) -> np.ndarray:
     """Times at which trajectory 0 passes downrange distances X (Newton on the dense output)."""
     ts, ys = sol.trajectory(0)
     if X.size == 0:
@@ -222,7 +330,7 @@ def _times_at_x(sol, X) -> np.ndarray:
     t = np.interp(X, ys[:, 0], ts)
     for _ in range(6):
         st = sol.sample(0, t)
-        t = t - (st[:, 0] - X) / st[:, 3]
+        t = t - (st[:, 0] - X) / vx(st)
         t = np.clip(t, ts[0], ts[-1])
     return t
 
@@ -241,7 +349,8 @@ def _to_trajectory(shot: Shot, model, sol) -> Trajectory:
         notes.append("stopped at the step limit before the end of the path")
     if sol.status[0] == 0:
         notes.append(f"stopped at max_time {shot.model.max_time:g} s")
-    return Trajectory(times, states[:, 0:3], states[:, 3:6], mach, summary, shot.model.solver, notes=notes)
+    tr = Trajectory(times, states[:, 0:3], states[:, 3:6], mach, summary, shot.model.solver, notes=notes)
+    return account_for_requests(shot, tr)
 
 
 def _mach_plain(shot, states):
@@ -252,14 +361,16 @@ def _mach_plain(shot, states):
 def _simulate_2d(shot: Shot) -> Trajectory:
     model = PointMass2D(shot.projectile, shot.atmosphere, shot.model.gravity)
     y0 = np.array([[0.0, 0.0, shot.launch.muzzle_velocity, shot.launch.quadrant_elevation]])
-    h = shot.launch.muzzle_height
+    h = end_depth(shot)
     events = [Event("level", lambda t, y, i: y[:, 1], direction=-1),
               Event("apex", lambda t, y, i: y[:, 3], direction=-1),
               Event("ground", lambda t, y, i: y[:, 1] + h, terminal=True, direction=-1)]
+    extent = requested_extent(shot)
+    if extent is not None:
+        events.append(Event("max_range", lambda t, y, i: y[:, 0] - extent, terminal=True, direction=1))
     m = shot.model
     sol = integrate(model, 0.0, y0, m.max_time, method=m.method, dt=m.dt, rtol=m.rtol, atol=m.atol,
                     max_step=m.max_step, events=events, record=True)
-    ts, ys = sol.trajectory(0)
 
     def to6(s):
         out = np.zeros((s.shape[0], 6))
@@ -267,12 +378,20 @@ def _simulate_2d(shot: Shot) -> Trajectory:
         out[:, 3], out[:, 4] = s[:, 2] * np.cos(s[:, 3]), s[:, 2] * np.sin(s[:, 3])
         return out
 
-    st = to6(ys)
+    # output where the [model] asks, as for the other solvers (the state's downrange speed is V cos theta)
+    times = _output_times(shot, sol, vx=lambda st: st[:, 2] * np.cos(st[:, 3]))
+    st = to6(sol.sample(0, times))
     lv, ap = sol.events["level"], sol.events["apex"]
     level = (lv.t[0], to6(lv.y[:1])[0]) if lv.found[0] else None
     apex = (ap.t[0], to6(ap.y[:1])[0]) if ap.found[0] else None
     summary = summarize(level, apex, sol.t[0], to6(sol.y[:1])[0])
-    return Trajectory(ts, st[:, 0:3], st[:, 3:6], _mach_plain(shot, st), summary, "point-mass-2d")
+    notes = []
+    if sol.status[0] == -1:
+        notes.append("stopped at the step limit before the end of the path")
+    if sol.status[0] == 0:
+        notes.append(f"stopped at max_time {m.max_time:g} s")
+    tr = Trajectory(times, st[:, 0:3], st[:, 3:6], _mach_plain(shot, st), summary, "point-mass-2d", notes=notes)
+    return account_for_requests(shot, tr)
 
 
 def _simulate_flat_fire_analytic(shot: Shot) -> Trajectory:
@@ -284,26 +403,46 @@ def _simulate_flat_fire_analytic(shot: Shot) -> Trajectory:
         raise ValueError("the analytic flat-fire solution needs a constant Cd ([projectile] cd = ...)")
     ff = FlatFireAnalytic.for_shot(shot.projectile, float(rho[0]), float(cd_curve[0]), shot.launch.muzzle_velocity,
                                    shot.launch.quadrant_elevation, shot.model.gravity, shot.wind.velocity(np.zeros((1, 3)))[0, 2])
-    x_end = ff.level_range() if shot.launch.quadrant_elevation > 0 else (shot.model.max_range or 1000.0)
+    qe = shot.launch.quadrant_elevation
+    L = ff.level_range() if qe > 0 else None
+    extent = requested_extent(shot)
+    x_end = extent if extent is not None else (L if L is not None else 1000.0)
+    if ground_stated(shot):  # the closed form goes on below any ground: stop where it meets the stated one
+        h = shot.launch.muzzle_height
+        below = lambda x: not float(ff.at(x)[1]) + h > 0  # noqa: E731  (an overflow beyond reach counts as below)
+        lo = L or 0.0
+        hi = max(2.0 * lo, 100.0)
+        while not below(hi) and hi < 1e9:
+            lo, hi = hi, 2.0 * hi
+        if below(hi):
+            from scipy.optimize import brentq
+            x_end = min(x_end, brentq(lambda x: float(ff.at(x)[1]) + h, lo, hi, xtol=1e-9))
     m = shot.model
     if m.ranges:
-        X = np.array(m.ranges)
+        X = np.array([r for r in m.ranges if r <= x_end + 1e-9])
     else:
         X = np.arange(0.0, x_end + 1e-9, m.step_range or max(x_end / 200, 1e-3))
         X = np.unique(np.append(X, x_end))
-    t, y, z, vx, tanphi = ff.at(X)
-    vel = np.stack([vx, vx * tanphi, np.zeros_like(vx)], 1)
-    pos = np.stack([X, y, z], 1)
-    end = np.concatenate([pos[-1], vel[-1]])
-    level = (t[-1], end) if shot.launch.quadrant_elevation > 0 and not m.ranges else None
-    # apex where tan(phi) = 0
-    summary = summarize(level, None, t[-1], end)
-    if shot.launch.quadrant_elevation > 0:
+
+    def states(x):
+        t, y, z, vx, tanphi = ff.at(np.atleast_1d(np.asarray(x, float)))
+        return t, np.stack([x * np.ones_like(t), y, z], 1), np.stack([vx, vx * tanphi, np.zeros_like(vx)], 1)
+
+    t, pos, vel = states(X)
+    te, pe, ve = states(x_end)
+    end = np.concatenate([pe[0], ve[0]])
+    level = None
+    if L is not None and L <= x_end + 1e-9:
+        tl, pl, vl = states(L)
+        level = (float(tl[0]), np.concatenate([pl[0], vl[0]]))
+    summary = summarize(level, None, float(te[0]), end)
+    if qe > 0:  # apex where tan(phi) = 0
         from scipy.optimize import brentq
-        xa = brentq(lambda x: float(ff.at(x)[4]), 0.0, ff.level_range())
+        xa = brentq(lambda x: float(ff.at(x)[4]), 0.0, L)
         ta, ya, *_ = ff.at(xa)
         summary.update(apex_m=float(ya), apex_x_m=float(xa), apex_t_s=float(ta))
-    return Trajectory(t, pos, vel, np.abs(vx) / float(a[0]), summary, "flat-fire-analytic")
+    tr = Trajectory(t, pos, vel, np.abs(vel[:, 0]) / float(a[0]), summary, "flat-fire-analytic")
+    return account_for_requests(shot, tr)
 
 
 def flat_fire_departure(shot: Shot, tolerance_m: float = 0.01, step_m: float = 10.0) -> float | None:
