@@ -28,7 +28,9 @@ def run_diagnose(session_file: Path, *, json_out=False, rrd=None, report=None, m
     from .diagnose_report import markdown
     from .model_file import dumps as model_dumps
     from .observations import load_session
+    from .diagnose import check_threshold
 
+    check_threshold(threshold)      # nan, inf, 0, -1: refused before anything runs
     for p, f in ((rrd, "--rrd"), (report, "--report"), (model_file_out, "--model-file-out")):
         check_output_path(p, f)
     ses = load_session(session_file)
@@ -79,6 +81,9 @@ def register(app: typer.Typer) -> None:
         except (ValueError, KeyError) as exc:
             _err(f"error: {exc}")
             raise typer.Exit(2)
+        from .cli_common import say_warning
+        for w in res.get("warnings", []):     # the verdict's caveats also reach a reader of stderr
+            say_warning(w)
         if json_out:
             print(rep.dumps(to_json(res)))
             return

@@ -14,7 +14,11 @@ Pipeline (``diagnose(session)``):
    ``threshold`` (10: "very strong" evidence) and the search continues greedily from the extended model;
    candidates within 2 of the winner's BIC are reported as indistinguishable, with the measurement that would
    separate them; nothing accepted = "no significant discrepancy";
-5. gain: weighted RMS of the residuals, nominal against extended, in-sample and leave-one-shot-out.
+5. gain: weighted RMS of the residuals, nominal against extended, in-sample and leave-one-shot-out;
+6. self-judgement: the numerics step is checked against a half-step run; rows the best model's path never
+   reaches are named and excluded (the search is redone without them); the best model's chi2 is judged against
+   the chi2 distribution ("not explained" when improbable AND large); outlying values, exact duplicate rows,
+   and a catalogue with no applicable candidate are named in the verdict.
 
 Every run of the model is one call of the batched integrator over configs x shots.
 """
@@ -22,21 +26,40 @@ Every run of the model is one call of the batched integrator over configs x shot
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.optimize import least_squares, lsq_linear
+from scipy.stats import chi2 as chi2_distribution
 
 from . import effects as fx
 from .effects import CATALOGUE, Context, ExtendedPointMass, Setup
+from .errors import InputError
 from .integrate import Event, integrate
-from .observations import ANCHORS, COLUMN_OF, QUANTITIES, Observations, Session
+from .observations import ANCHORS, COLUMN_OF, QUANTITIES, UNIT_OF, Observations, Session
 
 PENALTY = 1e3          # normalised residual given to an observation the model path never reaches
 DEFAULT_THRESHOLD = 10.0
 INDISTINGUISHABLE_DBIC = 2.0
 #: effect -> the simpler effects it contains as a special case (it must beat them by the threshold)
 NESTS = {"drag_mach_shape": ("drag_scale", "air_density")}
+
+# -- the diagnosis judges its own fit -------------------------------------------------------------------------
+#: "Not explained" needs BOTH: p < NOT_EXPLAINED_P under the chi2 distribution with n - k degrees of freedom
+#: (a correct model with correct sigmas is called unexplained in one session in a million), AND chi2/dof above
+#: NOT_EXPLAINED_FACTOR (RMS above 1.7 sigma): for large n the p-value alone would already flag sigmas stated
+#: 20 % too small (n = 1000: p = 1e-6 at chi2/n = 1.24), which is a caveat, not a failed model.
+NOT_EXPLAINED_P = 1e-6
+NOT_EXPLAINED_FACTOR = 3.0
+#: An outlier: |standardized residual| > OUTLIER_Z x max(1, robust scale), the scale = 1.4826 x median |z|
+#: (1 when the model fits): a 5-sigma value is named in a fitting model; when the whole model misses, only the
+#: values that stand out from the miss itself are.
+OUTLIER_Z = 5.0
+#: Rows the best model never reaches are excluded only while they are a few: beyond this fraction (or when a
+#: shot would keep no row) the model, not the rows, is wrong.
+MAX_EXCLUDED_FRACTION = 0.2
+#: Halving the RK4 step may move no compared prediction by more than this many sigmas.
+STEP_TOLERANCE_SIGMA = 1.0
 
 
 # ------------------------------------------------------------------------------------------------
@@ -192,6 +215,8 @@ class Evaluator:
             sol.ts = np.concatenate([b.ts, sol.ts[1:]])
             sol.ys = np.concatenate([b.ys, sol.ys[1:]])
         self.n_runs += 1
+        # where each trajectory of this batch stopped (t, state, event index: 0 done, 1 blowup, 2 floor, -1 time)
+        self.last_stop = (sol.t.copy(), sol.y.copy(), sol.terminal_event.copy())
         return self._interpolate(sol, model, st, obs, len(configs))
 
     def _interpolate(self, sol, model, st, obs, C) -> np.ndarray:
@@ -301,11 +326,13 @@ class Problem:
         self.sig = o.sigmas[self.rows, self.qs]
         self.n = self.rows.size
         self.L = None
+        self.A = None        # shot-error columns in sigma units: C = I + A A^T
         if shot_errors:
             cols = ev.shot_error_columns(self.rows, self.qs) / self.sig[:, None]
             if cols.shape[1]:
                 C = np.eye(self.n) + cols @ cols.T
                 self.L = np.linalg.cholesky(C)
+                self.A = cols
 
     def raw(self, pred_c: np.ndarray) -> np.ndarray:
         return self.obs_vals - pred_c[self.rows, self.qs]
@@ -322,6 +349,23 @@ class Problem:
 
     def norm(self, pred_c: np.ndarray) -> np.ndarray:
         return self.whiten(self.plain(pred_c))
+
+    def standardized(self, pred_c: np.ndarray) -> np.ndarray:
+        """Per value: the residual less what the shot-level errors explain, over its own standard deviation.
+
+        z_i = (C^-1 r)_i / sqrt((C^-1)_ii), the standardized error of predicting r_i from all other values of
+        the session (order-independent, unlike the whitened vector); without shot errors z = r. Woodbury:
+        C^-1 = I - A (I + A^T A)^-1 A^T. NaN where the path never reaches the value."""
+        r = self.raw(pred_c) / self.sig
+        bad = ~np.isfinite(r)
+        r = np.where(bad, 0.0, r)
+        if self.A is None:
+            return np.where(bad, np.nan, r)
+        A = self.A
+        M = np.eye(A.shape[1]) + A.T @ A
+        e = r - A @ np.linalg.solve(M, A.T @ r)
+        d = 1.0 - np.einsum("ij,ij->i", A, np.linalg.solve(M, A.T).T)
+        return np.where(bad, np.nan, e / np.sqrt(np.clip(d, 1e-12, None)))
 
     def residuals(self, configs) -> np.ndarray:
         P = self.ev.predict(configs)
@@ -653,10 +697,18 @@ def _gain_block(prob: Problem, raw_nom, raw_ext) -> dict:
 
 def diagnose(session: Session, *, effects: list[str] | None = None, threshold: float = DEFAULT_THRESHOLD,
              max_effects: int = 3, refine_top: int = 3, loso: bool = True, progress=None,
-             seed: int | None = None) -> dict:
-    """The full diagnosis of a session (see the module docstring). Returns the JSON-able result."""
+             seed: int | None = None, _excluded: list | None = None, _step: dict | None = None) -> dict:
+    """The full diagnosis of a session (see the module docstring). Returns the JSON-able result.
+
+    ``_excluded`` / ``_step`` are internal: the rows a first pass excluded (beyond the best model's path) and
+    its step check, when the search is redone without those rows."""
     say = progress or (lambda msg: None)
-    ev = Evaluator(session)
+    check_threshold(threshold)
+    if _step is None:
+        ev, step = check_step(session, say)
+    else:
+        step = _step
+        ev = Evaluator(session, dt=step["integration_step_s"])
     ctx = ev.ctx
     prob = Problem(ev)
     cand_names, skipped = _applicable(ev, effects or session.candidate_effects)
@@ -754,6 +806,20 @@ def diagnose(session: Session, *, effects: list[str] | None = None, threshold: f
     sel_names = [n for n, _ in selected]
     final = current
     P_ext = ev.predict([final.spec.config(final.p, ctx)])[0] if selected else P0
+    # rows the best model's path never reaches: named; while they are a few, excluded and the search redone
+    unplaced = _unplaced_rows(obs, P_ext)
+    unplaced_info = []
+    if unplaced.any():
+        ev.predict([final.spec.config(final.p, ctx)])       # sets ev.last_stop for the best model
+        unplaced_info = [_describe_unplaced(session, ev, i) for i in np.nonzero(unplaced)[0]]
+        keep = ~unplaced
+        every_shot = np.unique(obs.shot[keep]).size == len(session.shots)
+        if _excluded is None and unplaced.sum() <= MAX_EXCLUDED_FRACTION * len(obs) and every_shot:
+            for u in unplaced_info:
+                say(f"excluded: {u['text']}")
+            return diagnose(replace(session, observations=obs.subset(keep)), effects=effects, threshold=threshold,
+                            max_effects=max_effects, refine_top=refine_top, loso=loso, progress=progress,
+                            seed=seed, _excluded=unplaced_info, _step=step)
     dof = max(prob.n - final.k, 1)
     result = {
         "session": {"title": session.title, "source": session.source, "shots": len(session.shots),
@@ -770,6 +836,14 @@ def diagnose(session: Session, *, effects: list[str] | None = None, threshold: f
         "indistinguishable": indist,
         "threshold_delta_bic": threshold,
         "extended": {"chi2": final.chi2, "bic": final.bic, "chi2_per_dof": final.chi2 / dof},
+        "candidates_tried": list(cand_names),
+        "placement": placement_summary(session, obs),
+        "numerics": step,
+        "fit_quality": judge_fit(final.chi2, prob.n, final.k),
+        "outliers": find_outliers(session, prob, P_ext),
+        "duplicates": duplicate_rows(session, obs),
+        "excluded_rows": list(_excluded or []),
+        "unreached_rows": unplaced_info,
     }
     for n, _ in selected:
         par, se, units, sent = _params_json(final, n, ctx, ev)
@@ -778,7 +852,9 @@ def diagnose(session: Session, *, effects: list[str] | None = None, threshold: f
             detail["drift_m"] = ctx.spin_drift_m
             detail["at_t_s"] = ctx.max_t
         result["selected_detail"].append(detail)
+    result["verdict"] = _verdict(result)
     result["conclusion"] = _conclusion(result)
+    result["warnings"] = _warnings(result)
     say("gain: in-sample and leave-one-shot-out")
     gain = {"in_sample": _gain_block(prob, prob.raw(P0), prob.raw(P_ext))}
     if loso and selected and len(session.shots) >= 2:
@@ -792,6 +868,153 @@ def diagnose(session: Session, *, effects: list[str] | None = None, threshold: f
     result["_pred"] = (P0, P_ext)
     result["_evaluator"] = ev
     return result
+
+
+# ------------------------------------------------------------------------------------------------
+# the diagnosis judges its own fit
+# ------------------------------------------------------------------------------------------------
+def check_threshold(threshold) -> float:
+    """The BIC decrease that accepts an effect: a finite positive number (nan, inf, 0, -1 are refused)."""
+    try:
+        t = float(threshold)
+    except (TypeError, ValueError):
+        t = math.nan
+    if isinstance(threshold, bool) or not (math.isfinite(t) and t > 0):
+        raise InputError("command line", "--threshold",
+                         "a finite positive BIC decrease (10 = very strong evidence, 6 = strong, 2 = positive)",
+                         threshold)
+    return t
+
+
+def check_step(session: Session, say=lambda m: None) -> tuple[Evaluator, dict]:
+    """Compare the nominal run with one at half the RK4 step: the numerics must not move any compared value by
+    STEP_TOLERANCE_SIGMA sigmas. A step stated in the session ([model] dt) that fails is refused (InputError
+    naming model.dt); the automatic step is halved (up to three times) until it passes."""
+    ev = Evaluator(session)
+    obs = ev.obs
+    r, q = obs.residual_index()
+
+    def moved(e: Evaluator) -> float:
+        half = Evaluator(session, dt=e.dt / 2)
+        half.dt_boost = e.dt_boost / 2
+        a, b = e.predict([{}])[0][r, q], half.predict([{}])[0][r, q]
+        fa, fb = np.isfinite(a), np.isfinite(b)
+        if (fa != fb).any():          # one run reaches a value the other does not
+            return math.inf
+        return float(np.max(np.abs(a - b)[fa] / obs.sigmas[r, q][fa])) if fa.any() else 0.0
+
+    z = moved(ev)
+    info = {"integration_step_s": ev.dt, "stated_in_session": session.dt is not None,
+            "half_step_change_sigma": z, "tolerance_sigma": STEP_TOLERANCE_SIGMA, "refined_from_s": None}
+    if z <= STEP_TOLERANCE_SIGMA:
+        return ev, info
+    if session.dt is not None:
+        auto = Evaluator(replace(session, dt=None)).dt
+        raise InputError(session.source, "model.dt",
+                         f"an integration step fine enough for this flight: halving {ev.dt:g} s moves the model by "
+                         f"{z:.3g} sigmas (at most {STEP_TOLERANCE_SIGMA:g} allowed); leave model.dt out (the "
+                         f"automatic step here is {auto:g} s) or state a smaller one",
+                         f"{ev.dt:g} s")
+    first = ev.dt
+    for _ in range(3):
+        ev = Evaluator(session, dt=ev.dt / 2)
+        z = moved(ev)
+        if z <= STEP_TOLERANCE_SIGMA:
+            break
+    say(f"numerics: the automatic step {first:g} s moved the model by more than {STEP_TOLERANCE_SIGMA:g} sigma "
+        f"when halved; using {ev.dt:g} s")
+    info.update(integration_step_s=ev.dt, half_step_change_sigma=z, refined_from_s=first)
+    return ev, info
+
+
+def judge_fit(chi2: float, n: int, k: int) -> dict:
+    """Is the best model's chi2 consistent with the stated sigmas? (NOT_EXPLAINED_P and _FACTOR.)"""
+    dof = max(n - k, 1)
+    ratio = chi2 / dof if math.isfinite(chi2) else math.inf
+    p = float(chi2_distribution.sf(chi2, dof)) if math.isfinite(chi2) else 0.0
+    explained = not (p < NOT_EXPLAINED_P and ratio > NOT_EXPLAINED_FACTOR)
+    return {"chi2": chi2, "dof": dof, "chi2_per_dof": ratio, "p_value": p, "explained": explained,
+            "rule": f"not explained when p < {NOT_EXPLAINED_P:g} (chi2 with {dof} degrees of freedom) "
+                    f"and chi2/dof > {NOT_EXPLAINED_FACTOR:g}"}
+
+
+def _row_id(session: Session, obs: Observations, i: int) -> dict:
+    return {"file": obs.source, "line": int(obs.line[i]), "shot": session.shots[int(obs.shot[i])].id}
+
+
+def find_outliers(session: Session, prob: Problem, pred: np.ndarray) -> list[dict]:
+    """Values whose standardized residual after the best fit stands out (OUTLIER_Z, robust scale), worst first."""
+    z = prob.standardized(pred)
+    ok = np.isfinite(z)
+    if not ok.any():
+        return []
+    scale = 1.4826 * float(np.median(np.abs(z[ok])))
+    limit = OUTLIER_Z * max(1.0, scale)
+    idx = np.nonzero(ok & (np.abs(z) > limit))[0]
+    obs = prob.ev.obs
+    raw = prob.raw(pred)
+    out = []
+    for i in idx[np.argsort(-np.abs(z[idx]))]:
+        row = int(prob.rows[i])
+        col = COLUMN_OF[QUANTITIES[prob.qs[i]]]
+        out.append({**_row_id(session, obs, row), "quantity": col, "residual": float(raw[i]),
+                    "unit": UNIT_OF[QUANTITIES[prob.qs[i]]], "standardized": float(z[i]), "limit": limit})
+    return out
+
+
+def duplicate_rows(session: Session, obs: Observations) -> list[dict]:
+    """Rows that repeat an earlier row exactly (shot, placement, every value and sigma)."""
+    if len(obs) < 2:
+        return []
+    key = np.column_stack([obs.shot, obs.anchor, np.nan_to_num(obs.values, nan=-np.inf),
+                           np.nan_to_num(obs.sigmas, nan=-np.inf)])
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    inverse = np.ravel(inverse)
+    out = []
+    for i in range(len(obs)):
+        j = int(first[inverse[i]])
+        if j != i:
+            out.append({**_row_id(session, obs, i), "same_as_line": int(obs.line[j])})
+    return out
+
+
+def placement_summary(session: Session, obs: Observations) -> dict:
+    """Per shot: how many rows are placed by each coordinate, and how that was decided."""
+    out = {}
+    how = obs.placement if obs.placement is not None else np.full(len(obs), "at column", dtype=object)
+    for j, s in enumerate(session.shots):
+        groups = {}
+        for i in np.nonzero(obs.shot == j)[0]:
+            k = (ANCHORS[obs.anchor[i]], str(how[i]))
+            groups[k] = groups.get(k, 0) + 1
+        out[s.id] = [{"at": a, "rows": c, "decided_by": h} for (a, h), c in groups.items()]
+    return out
+
+
+def _unplaced_rows(obs: Observations, pred: np.ndarray) -> np.ndarray:
+    """Rows with something to compare whose point the model path never reaches (all predictions NaN)."""
+    comp = obs.compared
+    return comp.any(axis=1) & ~(np.isfinite(pred) & comp).any(axis=1)
+
+
+_STOP_WHY = {0: "it reached every other observation of the shot", 1: "the path diverged",
+             2: "it fell 50 m below the lowest observed height", -1: "at the 600 s limit"}
+
+
+def _describe_unplaced(session: Session, ev: Evaluator, i: int) -> dict:
+    obs = ev.obs
+    j = int(obs.shot[i])
+    t_end, y_end, why = ev.last_stop
+    kind = ANCHORS[obs.anchor[i]]
+    col = {"t": "t_s", "x": "x_m", "y_desc": "y_m", "y_asc": "y_m"}[kind]
+    value = float(obs.anchor_value()[i])
+    label = {"t": "beyond the simulated flight time", "x": "beyond the simulated range"}.get(
+        kind, "a height the simulated path never crosses " + ("going down" if kind == "y_desc" else "going up"))
+    rid = _row_id(session, obs, i)
+    text = (f"{rid['file']} line {rid['line']} (shot {rid['shot']}, {col} = {value:.6g}): {label} — the best model's "
+            f"path of shot {rid['shot']} ends at t = {t_end[j]:.3g} s, x = {y_end[j, 0]:.5g} m, y = {y_end[j, 1]:.4g} m "
+            f"({_STOP_WHY.get(int(why[j]), 'stopped')})")
+    return {**rid, "at": kind, "column": col, "value": value, "reason": label, "text": text}
 
 
 def _loso(ev: Evaluator, final: Fit, raw_nom, iterations: int = 3) -> dict:
@@ -888,21 +1111,95 @@ def _probe_difference(ev: Evaluator, fa: Fit, fb: Fit) -> str | None:
             f"{UNIT_OF[q]} ({z:.0f} default sigmas)")
 
 
+def _verdict(res: dict) -> str:
+    """no_candidate | not_explained | explained | no_discrepancy."""
+    if not res["candidates_tried"]:
+        return "no_candidate"
+    if not res["fit_quality"]["explained"]:
+        return "not_explained"
+    return "explained" if res["selected"] else "no_discrepancy"
+
+
+def _outlier_text(o: dict) -> str:
+    return (f"{o['file']} line {o['line']} (shot {o['shot']}, {o['quantity']}: residual {o['residual']:+.4g} "
+            f"{o['unit']}, standardized {o['standardized']:+.3g})")
+
+
 def _conclusion(res: dict) -> str:
-    if not res["selected"]:
+    fq = res["fit_quality"]
+    fit_text = (f"χ²/dof = {fq['chi2_per_dof']:.4g} for n = {res['nominal']['n']} values (p = {fq['p_value']:.2g})")
+    verdict = res["verdict"]
+    if verdict == "no_candidate":
+        skipped = "; ".join(f"{k}: {v}" for k, v in res["not_applicable"].items()) or "none were asked for"
+        s = (f"No candidate effect could be tried, so nothing was tested ({skipped}). The nominal model leaves "
+             f"{fit_text}.")
+        if not fq["explained"]:
+            s += " The data are not explained by the nominal model."
+    elif verdict == "not_explained":
+        model = "the nominal model" + (" + " + " + ".join(res["selected"]) if res["selected"] else "")
+        s = (f"The data are not explained by the model or any catalogue effect: the best model ({model}) still "
+             f"leaves {fit_text}, far above 1 ({fq['rule']}). Either the data hold gross errors, the sigmas are "
+             f"far too small, or the cause is not in the catalogue.")
+        if res["selected"]:
+            s += (" The effects the search accepted are therefore not a reliable explanation: "
+                  + "; ".join(d["sentence"] for d in res["selected_detail"]) + ".")
+        if res["unreached_rows"]:
+            s += (f" The best model's path does not reach {len(res['unreached_rows'])} of "
+                  f"{res['session']['observations']} rows (e.g. {res['unreached_rows'][0]['text']}).")
+    elif verdict == "no_discrepancy":
         chi = res["nominal"]["chi2_per_dof"]
         s = (f"No significant discrepancy: no effect in the catalogue lowers the BIC by {res['threshold_delta_bic']:g} "
              f"or more (nominal χ²/n = {chi:.2f}).")
         if chi > 3:
             s += (" The residuals are nevertheless larger than the stated sigmas: either the sigmas are too small, "
                   "or the cause is not in the catalogue.")
-        return s
-    parts = [d["sentence"] for d in res["selected_detail"]]
-    s = "The measured data show " + "; and ".join(parts) + "."
-    for g in res["indistinguishable"]:
-        s += (f" These data cannot tell {' from '.join(g['effects'])} apart (ΔBIC < {INDISTINGUISHABLE_DBIC:g}); "
-              f"to separate them: {g['separate_by']}.")
+    else:
+        parts = [d["sentence"] for d in res["selected_detail"]]
+        s = "The measured data show " + "; and ".join(parts) + "."
+        for g in res["indistinguishable"]:
+            s += (f" These data cannot tell {' from '.join(g['effects'])} apart (ΔBIC < {INDISTINGUISHABLE_DBIC:g}); "
+                  f"to separate them: {g['separate_by']}.")
+    out = res["outliers"]
+    if out:
+        s += (f" {len(out)} outlying value{'s' if len(out) > 1 else ''} after the best fit (|standardized "
+              f"residual| > {out[0]['limit']:.3g}): " + "; ".join(_outlier_text(o) for o in out[:3])
+              + ("; …" if len(out) > 3 else "") + ".")
+    if res["excluded_rows"]:
+        s += (f" Excluded {len(res['excluded_rows'])} row{'s' if len(res['excluded_rows']) > 1 else ''} the model "
+              "cannot place: " + "; ".join(u["text"] for u in res["excluded_rows"][:3])
+              + ("; …" if len(res["excluded_rows"]) > 3 else "") + ".")
+    if res["duplicates"]:
+        d = res["duplicates"]
+        s += (f" Warning: {len(d)} observation row{'s are' if len(d) > 1 else ' is an'} exact duplicate"
+              f"{'s' if len(d) > 1 else ''} of earlier rows (e.g. line {d[0]['line']} = line {d[0]['same_as_line']}):"
+              " if a measurement was entered twice, n is inflated and the standard errors would be understated.")
     return s
+
+
+def _warnings(res: dict) -> list[str]:
+    w = []
+    if res["verdict"] == "no_candidate":
+        w.append("no candidate effect could be tried: " + ("; ".join(f"{k} ({v})" for k, v in
+                                                                  res["not_applicable"].items()) or "none asked for"))
+    if res["verdict"] == "not_explained":
+        fq = res["fit_quality"]
+        w.append(f"the data are not explained by the model or any catalogue effect (χ²/dof = {fq['chi2_per_dof']:.4g},"
+                 f" p = {fq['p_value']:.2g})")
+    for u in res["excluded_rows"]:
+        w.append("excluded " + u["text"])
+    if res["duplicates"]:
+        d = res["duplicates"]
+        w.append(f"{len(d)} observation rows repeat earlier rows exactly (" + ", ".join(
+            f"line {x['line']} = line {x['same_as_line']}" for x in d[:5]) + (", …" if len(d) > 5 else "")
+            + "): the standard errors would be understated if they are the same measurements")
+    if res["outliers"]:
+        w.append(f"{len(res['outliers'])} outlying values: " + "; ".join(_outlier_text(o) for o in res["outliers"][:5]))
+    st = res["numerics"]
+    if st.get("refined_from_s"):
+        w.append(f"the automatic integration step {st['refined_from_s']:g} s was too coarse for these data "
+                 f"(halving it moved the model by more than {st['tolerance_sigma']:g} sigma); used "
+                 f"{st['integration_step_s']:g} s")
+    return w
 
 
 def to_json(result: dict) -> dict:

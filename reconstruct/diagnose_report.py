@@ -74,6 +74,54 @@ def _f(v, spec=".3g"):
     return "—" if v is None else format(v, spec)
 
 
+def _self_judgement(result: dict) -> list[str]:
+    """How the rows were placed, whether the best model explains the data, and what stands out."""
+    L = []
+    fq = result.get("fit_quality")
+    if fq:
+        L += ["## Does the best model explain the data?", "",
+              f"Verdict: **{result.get('verdict', '')}**. Best model: χ² = {fq['chi2']:.4g} for {fq['dof']} degrees of "
+              f"freedom, χ²/dof = {fq['chi2_per_dof']:.4g}, p = {fq['p_value']:.3g} ({fq['rule']}): "
+              + ("explained within the stated sigmas." if fq["explained"] else "**not explained**."), ""]
+    st = result.get("numerics")
+    if st:
+        L += [f"Numerics: RK4 step {st['integration_step_s']:g} s "
+              f"({'stated in the session' if st['stated_in_session'] else 'automatic'}"
+              + (f", refined from {st['refined_from_s']:g} s" if st.get("refined_from_s") else "")
+              + f"); halving it moves the model by {st['half_step_change_sigma']:.2g} sigma at most "
+              f"(tolerance {st['tolerance_sigma']:g}).", ""]
+    pl = result.get("placement")
+    if pl:
+        L += ["### Placement of the observations on the path", "",
+              "| shot | placed by | rows | decided by |", "|---|---|---|---|"]
+        for sid, groups in pl.items():
+            for g in groups:
+                L.append(f"| {sid} | {g['at']} | {g['rows']} | {g['decided_by']} |")
+        L.append("")
+    if result.get("outliers"):
+        L += ["### Outlying values after the best fit", "",
+              f"|standardized residual| > {result['outliers'][0]['limit']:.3g} (5 × max(1, 1.4826 × median |z|)).", "",
+              "| file | line | shot | quantity | residual | standardized |", "|---|---|---|---|---|---|"]
+        for o in result["outliers"][:30]:
+            L.append(f"| {o['file']} | {o['line']} | {o['shot']} | {o['quantity']} | {o['residual']:+.4g} {o['unit']} | "
+                     f"{o['standardized']:+.3g} |")
+        if len(result["outliers"]) > 30:
+            L.append(f"| … | {len(result['outliers']) - 30} more | | | | |")
+        L.append("")
+    for key, title in (("excluded_rows", "Rows excluded (the model cannot place them)"),
+                       ("unreached_rows", "Rows the best model's path does not reach")):
+        if result.get(key):
+            L += [f"### {title}", ""] + [f"- {u['text']}" for u in result[key][:30]] + [""]
+    if result.get("duplicates"):
+        d = result["duplicates"]
+        L += ["### Duplicated rows", "",
+              f"{len(d)} rows repeat earlier rows exactly: " + ", ".join(f"line {x['line']} = {x['same_as_line']}"
+                                                                        for x in d[:20])
+              + (", …" if len(d) > 20 else "") + ". If they are the same measurements entered twice, n is inflated "
+              "and the standard errors are understated.", ""]
+    return L
+
+
 def markdown(result: dict) -> str:
     s = result["session"]
     nom = result["nominal"]
@@ -81,6 +129,7 @@ def markdown(result: dict) -> str:
          f"Session `{s.get('source')}`: {s['shots']} shots, {s['observations']} observation rows, {s['values']} "
          f"measured values; model: {s['model']} (RK4, step {s['integration_step_s'] * 1e3:.1f} ms).", "",
          "## Finding", "", result["conclusion"], ""]
+    L += _self_judgement(result)
     L += ["## What the nominal model gets wrong", "",
           f"χ² = {nom['chi2']:.1f} for n = {nom['n']} values (χ²/n = {nom['chi2_per_dof']:.2f}; about 1 if the model "
           "explains the data within the stated sigmas).", "",

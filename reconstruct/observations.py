@@ -10,14 +10,22 @@ CSV columns (header row, '#' comment lines allowed, an empty cell = not measured
     x_m, y_m, z_m        position in the shot frame (m): x downrange, y up, z right
     v_mps                speed (m/s)
     sigma_t_s, sigma_x_m, sigma_y_m, sigma_z_m, sigma_v_mps   per-row standard deviations (same units)
-    at                   which measured coordinate fixes the point on the path (optional):
-                         "t" (default when t_s is given: radar samples, burn-out state),
-                         "x" (default otherwise: a target board at a known range),
+    at                   which measured coordinate fixes the point on the path:
+                         "t" (the time is exact, the rest measured: radar samples, burn-out state),
+                         "x" (the range is exact: a target board, also one with a timer),
                          "y_desc" / "y_asc" (the path crosses height y_m going down / up:
                          a ground impact, a fuze function height)
     note                 free text, ignored
 
 Every other quantity of the row is then compared with the model at that point.
+
+Placement when ``at`` is empty (an explicit ``at`` always wins): a row with only one of t_s, x_m is placed by
+it; a row with both is placed by the one WITHOUT a sigma (sigma_t_s only: a board with a chronograph timer,
+placed at x and its time compared; sigma_x_m only: a radar sample, placed at t); both or neither with a sigma
+is ambiguous and an error asking for ``at``.  ``Observations.placement`` says per row how it was decided.
+
+Values outside OBSERVATION_LIMITS (a time beyond 10^4 s, a height beyond 100 km, ...) are typing or unit
+errors, not measurements, and are refused with the file, line and column.
 
 Default sigmas (when a sigma cell is empty and [sigma] does not override):
     t      1 ms
@@ -45,6 +53,16 @@ UNIT_OF = {"t": "s", "x": "m", "y": "m", "z": "m", "v": "m/s"}
 LABEL_OF = {"t": "time of flight", "x": "downrange distance", "y": "height", "z": "lateral deflection",
             "v": "speed"}
 ANCHORS = ("t", "x", "y_desc", "y_asc")
+#: How a row's placement was decided (Observations.placement)
+PLACED_BY_AT, PLACED_BY_SIGMAS, PLACED_BY_ONLY = "at column", "sigma columns", "only coordinate given"
+#: The physical edges of an observed value (SI, per quantity): |value| beyond them is a typing or unit error.
+#: Generous on purpose: the longest flights the catalogue covers (rockets, artillery) stay far inside.
+OBSERVATION_LIMITS = {"t": (1e4, "a time within 10^4 s of launch"),
+                      "x": (1e6, "a downrange distance within 10^6 m (1000 km)"),
+                      "y": (1e5, "a height within 10^5 m (100 km) of the muzzle"),
+                      "z": (1e5, "a lateral deflection within 10^5 m (100 km)"),
+                      "v": (1e4, "a speed between 0 and 10^4 m/s")}
+SIGMA_FLOOR = 1e-9      # a sigma below 1e-9 (s, m, m/s) is not a measurement uncertainty
 KNOWN_COLUMNS = ("shot", "t_s", "x_m", "y_m", "z_m", "v_mps", "sigma_t_s", "sigma_x_m", "sigma_y_m",
                  "sigma_z_m", "sigma_v_mps", "at", "note")
 SESSION_KEYS = {"title", "description", "bullet", "projectile", "launch", "atmosphere", "wind", "shots",
@@ -104,6 +122,7 @@ class Observations:
     sigmas: np.ndarray          # (n, 5)
     line: np.ndarray            # (n,) line number in the CSV (0 for rows made in code)
     source: str = "observations"
+    placement: np.ndarray | None = None   # (n,) how each row's anchor was decided (PLACED_BY_*)
 
     def __len__(self):
         return self.shot.size
@@ -123,7 +142,8 @@ class Observations:
     def subset(self, mask) -> "Observations":
         mask = np.asarray(mask)
         return Observations(self.shot[mask], self.anchor[mask], self.values[mask], self.sigmas[mask],
-                            self.line[mask], self.source)
+                            self.line[mask], self.source,
+                            None if self.placement is None else self.placement[mask])
 
     def residual_index(self) -> tuple[np.ndarray, np.ndarray]:
         """(rows, quantities) of every compared value, the order of every residual vector."""
@@ -176,6 +196,7 @@ def parse_observation_rows(rows: list[dict], shot_ids: list[str], sigma: SigmaDe
     anchor = np.zeros(n, int)
     vals = np.full((n, 5), np.nan)
     sig = np.full((n, 5), np.nan)
+    placement = np.empty(n, dtype=object)
     for r, row in enumerate(rows):
         line = lines[r] if lines else r + 1
         sid = row.get("shot")
@@ -191,19 +212,22 @@ def parse_observation_rows(rows: list[dict], shot_ids: list[str], sigma: SigmaDe
                 if cell is None or (isinstance(cell, str) and cell.strip() == ""):
                     continue
                 x = float(cell) if isinstance(cell, (int, float)) else _num(cell, source, col, line)
-                if not math.isfinite(x):
+                if math.isnan(x):     # rows made in code: NaN = not measured
                     continue
+                if target is vals:
+                    _check_limit(x, q, col, source, line)
+                elif not SIGMA_FLOOR <= x <= OBSERVATION_LIMITS[q][0]:
+                    raise InputError(source, f"{col} (line {line})", f"a positive standard deviation between "
+                                     f"{SIGMA_FLOOR:g} and {OBSERVATION_LIMITS[q][0]:g} {UNIT_OF[q]}", x)
                 target[r, j] = x
-            if np.isfinite(sig[r, j]) and not sig[r, j] > 0:
-                raise InputError(source, f"sigma_{COLUMN_OF[q]} (line {line})", "a positive standard deviation",
-                                 sig[r, j])
             if np.isfinite(sig[r, j]) and not np.isfinite(vals[r, j]):
                 raise InputError(source, f"sigma_{COLUMN_OF[q]} (line {line})",
                                  f"a sigma only where {COLUMN_OF[q]} is measured", sig[r, j])
         at = row.get("at")
         at = "" if at is None else str(at).strip()
+        placement[r] = PLACED_BY_AT
         if at == "":
-            at = "t" if np.isfinite(vals[r, 0]) else "x"
+            at, placement[r] = infer_anchor(vals[r], sig[r], source, line)
         if at not in ANCHORS:
             raise InputError(source, f"at (line {line})", "one of " + ", ".join(ANCHORS) + " (or empty)", at)
         anchor[r] = ANCHORS.index(at)
@@ -227,7 +251,39 @@ def parse_observation_rows(rows: list[dict], shot_ids: list[str], sigma: SigmaDe
         if miss.any():
             d = np.where(np.isfinite(dist[miss]), dist[miss], 0.0)
             sig[miss, j] = sigma.for_quantity(q, vals[miss, j], d)
-    return Observations(shot, anchor, vals, sig, np.array(lines if lines else np.arange(1, n + 1)), source)
+    return Observations(shot, anchor, vals, sig, np.array(lines if lines else np.arange(1, n + 1)), source,
+                        placement)
+
+
+def _check_limit(x: float, q: str, col: str, source: str, line: int) -> None:
+    """A value or sigma beyond the physical edge of its quantity is an input error (file, line, column)."""
+    limit, what = OBSERVATION_LIMITS[q]
+    if not math.isfinite(x) or abs(x) > limit or (q == "v" and x < 0):
+        raise InputError(source, f"{col} (line {line})", what + f" (column {col}, in {UNIT_OF[q]})", x)
+
+
+def infer_anchor(v: np.ndarray, s: np.ndarray, source: str, line: int) -> tuple[str, str]:
+    """The anchor of a row without an ``at`` cell, from which of t_s / x_m are given and carry a sigma.
+
+    The coordinate WITHOUT an uncertainty is the exact one that places the row; the other one is measured and
+    compared. Returns (anchor, how it was decided); an ambiguous row is an InputError asking for ``at``."""
+    has_t, has_x = bool(np.isfinite(v[0])), bool(np.isfinite(v[1]))
+    if has_t and has_x:
+        st, sx = bool(np.isfinite(s[0])), bool(np.isfinite(s[1]))
+        if st != sx:
+            return ("x" if st else "t"), PLACED_BY_SIGMAS
+        why = "both carry a sigma" if st else "neither carries a sigma"
+        raise InputError(source, f"at (line {line})",
+                         "an 'at' column saying which of t_s / x_m places the row on the path: at = x (the range is "
+                         "exact and the time measured: a board with a timer) or at = t (the time is exact and the "
+                         "range measured: a radar sample); or a sigma on the measured one only",
+                         f"t_s and x_m both given and {why}")
+    if has_t:
+        return "t", PLACED_BY_ONLY
+    if has_x:
+        return "x", PLACED_BY_ONLY
+    raise InputError(source, f"at (line {line})", "t_s or x_m to place the row on the path, or an 'at' column "
+                     "(at = y_desc / y_asc: where the path crosses y_m going down / up)", "neither t_s nor x_m")
 
 
 def read_observations_csv(path, shot_ids: list[str], sigma: SigmaDefaults | None = None, *,
