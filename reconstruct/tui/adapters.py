@@ -23,12 +23,10 @@ from ..errors import InputError
 # --------------------------------------------------------------------------------------------------------------
 
 
-def project_root() -> Path:
-    return Path(__file__).resolve().parents[2]
-
-
 def cases_dir() -> Path:
-    return project_root() / "cases"
+    """The shipped examples (inside the installed package; `reconstruct examples DIR` copies them out to edit)."""
+    from ..examples import examples_dir
+    return examples_dir()
 
 
 def read_doc(path) -> dict:

@@ -94,7 +94,7 @@ class OpenFile(ModalScreen[Path | None]):
     BINDINGS = [Binding("escape", "cancel", "Cancel")]
 
     def compose(self) -> ComposeResult:
-        root = adapters.project_root()
+        root = adapters.cases_dir()
         self.files = adapters.list_example_files()
         with Vertical(classes="dialog wide"):
             yield Label("Open a case, session or shot (Enter opens; Tab to type a path)", classes="dialog-title")
