@@ -742,10 +742,13 @@ def _field(key: str) -> str:
     return f"atmosphere.{key}"
 
 
-def _positive(value, kind: str, key: str, source, what: str) -> float:
+def _positive(value, kind: str, key: str, source, what: str, limit: str | None = None) -> float:
     x = _units.to_si(value, kind, field=_field(key), source=source)
     if not (x > 0.0):
         raise InputError(source, _field(key), f"a positive {what}", value)
+    if limit:
+        from . import limits
+        limits.check(limit, x, source=source, field=_field(key), typed=value)
     return x
 
 
@@ -844,14 +847,16 @@ def atmosphere_from_table(table: dict | None, source: str | None) -> Atmosphere:
             raise InputError(source, _field("altitude"),
                              f"an altitude between {ALTITUDE_MIN_M:.0f} m and {ALTITUDE_MAX_M:.0f} m ASL",
                              table["altitude"])
+        from . import limits
+        limits.check("altitude", altitude, source=source, field=_field("altitude"), typed=table["altitude"])
 
     if model == "constant":
         if "density" not in table:
             raise InputError(source, _field("density"), "a density such as '1.2 kg/m^3' for model \"constant\"")
-        rho = _positive(table["density"], "density", "density", source, "density")
+        rho = _positive(table["density"], "density", "density", source, "density", "density")
         a = ICAO_SEA_LEVEL_SOUND_SPEED_MPS
         if "speed_of_sound" in table:
-            a = _positive(table["speed_of_sound"], "velocity", "speed_of_sound", source, "speed of sound")
+            a = _positive(table["speed_of_sound"], "velocity", "speed_of_sound", source, "speed of sound", "sound_speed")
         return ConstantAtmosphere(rho, a, altitude_m=altitude or 0.0)
 
     if model == "profile":
@@ -881,9 +886,10 @@ def atmosphere_from_table(table: dict | None, source: str | None) -> Atmosphere:
     T = float(std.temperature_K)
     rh = 0.0
     if "pressure" in table:
-        p = _positive(table["pressure"], "pressure", "pressure", source, "pressure")
+        p = _positive(table["pressure"], "pressure", "pressure", source, "pressure", "pressure")
     if "temperature" in table:
-        T = _positive(table["temperature"], "temperature", "temperature", source, "absolute temperature (> 0 K)")
+        T = _positive(table["temperature"], "temperature", "temperature", source, "absolute temperature (> 0 K)",
+                      "temperature")
     if "humidity" in table:
         rh = _units.percent(table["humidity"], field=_field("humidity"), source=source)
         if not (0.0 <= rh <= 100.0):

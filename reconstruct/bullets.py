@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from . import drag as dragmod
+from . import limits
 from .errors import InputError
 from .projectile import Projectile
 from .units import to_si, bare
@@ -174,6 +175,8 @@ def _check_sources(sources, src: str) -> None:
 
 
 def _bc_sigma(value, src, field: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(src, field, "a bare number, the BC's relative uncertainty (0.02 = 2 %)", value)
     v = bare(value, field=field, source=src)
     if not (0.0 <= v <= BC_SIGMA_MAX):
         raise InputError(src, field, f"a relative BC uncertainty between 0 and {BC_SIGMA_MAX} (0.02 = 2 %)", value)
@@ -313,11 +316,11 @@ def matches_calibre(row: dict, calibre: str) -> bool:
     return any(c in family and parts & set(family) for family in CALIBRE_ALIASES)
 
 
-def _positive(value, kind, field, source):
+def _positive(value, kind, field, source, limit=None):
     v = to_si(value, kind, field=field, source=source)
     if not v > 0:
         raise InputError(source, field, f"a positive {kind}", value)
-    return v
+    return limits.check(limit, v, source=source, field=field, typed=value) if limit else v
 
 
 def projectile_from_table(t: dict, *, source: str | None, base_dir: Path | None = None,
@@ -330,18 +333,21 @@ def projectile_from_table(t: dict, *, source: str | None, base_dir: Path | None 
     for req in ("mass", "diameter"):
         if req not in t:
             raise InputError(source, f"{prefix}.{req}", f"the projectile's {req} with a unit", None)
-    mass = _positive(t["mass"], "mass", f"{prefix}.mass", source)
-    diameter = _positive(t["diameter"], "length", f"{prefix}.diameter", source)
-    length = _positive(t["length"], "length", f"{prefix}.length", source) if "length" in t else None
+    mass = _positive(t["mass"], "mass", f"{prefix}.mass", source, "mass")
+    diameter = _positive(t["diameter"], "length", f"{prefix}.diameter", source, "diameter")
+    length = _positive(t["length"], "length", f"{prefix}.length", source, "length") if "length" in t else None
     twist = None
     if "twist" in t:
         twist = to_si(t["twist"], "length", field=f"{prefix}.twist", source=source)
         if twist == 0:
             raise InputError(source, f"{prefix}.twist", "a non-zero twist length per turn (negative = left-hand)", t["twist"])
+        limits.check("twist", twist, source=source, field=f"{prefix}.twist", typed=t["twist"])
     conversion = t.get("bc_conversion", "correct")
     if conversion not in ("correct", "seed002"):
         raise InputError(source, f"{prefix}.bc_conversion", "'correct' or 'seed002'", conversion)
-    cd_alpha2 = bare(t["cd_alpha2"], field=f"{prefix}.cd_alpha2", source=source) if "cd_alpha2" in t else 0.0
+    cd_alpha2 = (limits.check("cd_alpha2", limits.number(t["cd_alpha2"], source=source, field=f"{prefix}.cd_alpha2"),
+                              source=source, field=f"{prefix}.cd_alpha2", typed=t["cd_alpha2"])
+                 if "cd_alpha2" in t else 0.0)
 
     drag_keys = [k for k in ("bc", "bc_bands", "cd", "cd_table", "cd_file") if k in t]
     if len(drag_keys) != 1:
@@ -357,6 +363,7 @@ def projectile_from_table(t: dict, *, source: str | None, base_dir: Path | None 
             raise InputError(source, f"{prefix}.drag_function", "the BC's reference function: " + ", ".join(dragmod.STANDARD_FUNCTIONS), t.get("drag_function"))
     if kind == "bc":
         bc = bare(t["bc"], field=f"{prefix}.bc", source=source, positive=True)
+        limits.check("bc", bc, source=source, field=f"{prefix}.bc", typed=t["bc"])
         if conversion == "seed002" and function == "G1":
             curve = dragmod.from_bc(bc, "G7", mass, diameter)
             curve = dragmod.DragCurve(curve.grid_cd, f"G1 BC {bc:g} applied to G7 (seed 002 paper mode)")
@@ -372,9 +379,15 @@ def projectile_from_table(t: dict, *, source: str | None, base_dir: Path | None 
             if not isinstance(row, dict) or set(row) - {"bc", "min_velocity"} or "bc" not in row or "min_velocity" not in row:
                 raise InputError(source, f, "a table {bc = 0.4, min_velocity = '1800 ft/s'}", row)
             b = bare(row["bc"], field=f + ".bc", source=source, positive=True)
+            limits.check("bc", b, source=source, field=f + ".bc", typed=row["bc"])
             v = to_si(row["min_velocity"], "velocity", field=f + ".min_velocity", source=source)
             if v < 0:
                 raise InputError(source, f + ".min_velocity", "a non-negative speed", row["min_velocity"])
+            limits.check("band_velocity", v, source=source, field=f + ".min_velocity", typed=row["min_velocity"])
+            for k, other in enumerate(parsed):
+                if other.min_velocity == v:   # the later band would silently win
+                    raise InputError(source, f + ".min_velocity", f"each band starting at its own speed "
+                                     f"({prefix}.bc_bands[{k}] starts there too)", row["min_velocity"])
             parsed.append(dragmod.BCBand(b, v))
         if min(b.min_velocity for b in parsed) > 0:
             raise InputError(source, f"{prefix}.bc_bands", "one band with min_velocity = '0 ft/s'", rows)
@@ -382,6 +395,7 @@ def projectile_from_table(t: dict, *, source: str | None, base_dir: Path | None 
         curve = dragmod.from_bc_bands(list(bands), function, mass, diameter, paper_mode=(conversion == "seed002"))
     elif kind == "cd":
         cd = bare(t["cd"], field=f"{prefix}.cd", source=source, positive=True)
+        limits.check("cd", cd, source=source, field=f"{prefix}.cd", typed=t["cd"])
         curve = dragmod.constant(cd, cd_alpha2)
     else:
         if kind == "cd_table":
@@ -402,6 +416,12 @@ def projectile_from_table(t: dict, *, source: str | None, base_dir: Path | None 
             except Exception:
                 raise InputError(source, f"{prefix}.cd_file", "a readable CSV with columns mach,cd", str(path)) from None
             label = f"Mach/Cd table {path.name}"
+        field_cd = f"{prefix}.{kind}"
+        for j, (m_j, c_j) in enumerate(zip(np.asarray(mach, float), np.asarray(cd, float))):
+            if not (math.isfinite(m_j) and 0 <= m_j <= 100):
+                raise InputError(source, field_cd, "Mach numbers between 0 and 100", f"row {j}: mach {m_j:g}")
+            if math.isfinite(c_j) and c_j > 0:
+                limits.check("cd", c_j, source=source, field=f"{field_cd} (row {j})", typed=f"cd {c_j:g}")
         try:
             curve = dragmod.from_table(mach, cd, label=label, interpolation=t.get("interpolation", "pchip"),
                                        cd_alpha2=cd_alpha2)
@@ -460,3 +480,72 @@ def summary_row(bullet_id: str) -> dict:
         "sectional_density_lb_in2": p.sectional_density,
         "file": str(entry_path(bullet_id)),
     })
+
+
+# ---- `reconstruct bullets check` -----------------------------------------------------------------------------------
+
+@dataclass
+class CheckReport:
+    """What `bullets check` found: entries that parsed fully, problems (each an InputError naming file and field)."""
+    checked: list = None
+    problems: list = None
+    warnings: list = None
+
+    def __post_init__(self):
+        self.checked = self.checked or []
+        self.problems = self.problems or []
+        self.warnings = self.warnings or []
+
+
+def check_entry(path: Path) -> dict:
+    """Parse one entry completely: its fields, the Projectile, and the [aero] and rocket ([physical]/[motor])
+    tables it carries. Raises the first InputError (naming the file and the field)."""
+    data = read_entry(path)
+    src = str(path)
+    projectile_from_table(data, source=src, base_dir=path.parent, db_entry=True)
+    if "aero" in data and data.get("kind") != "rocket":
+        from .aero import from_table
+        from_table(data["aero"], src)
+    if data.get("kind") == "rocket" or "motor" in data:
+        from .rocket import rocket_from_entry
+        rocket_from_entry(data, src)
+    return data
+
+
+def check(dirs=None) -> CheckReport:
+    """Check every entry of ``dirs`` (default: every configured database folder) completely, collecting every
+    problem instead of stopping at the first; ids and aliases are checked against the configured databases too."""
+    report = CheckReport()
+    folders = [(Path(d), "checked") for d in dirs] if dirs else db_dirs()
+    index = _Index({}, {}, {})
+    if dirs:  # a user's folder is used beside the configured ones: a clash with them is a problem too
+        try:
+            base = _db()
+            for bid, path in base.files.items():
+                _add(index, path, base.raw[bid])
+        except InputError as exc:
+            report.problems.append(exc)
+    seen = {str(p) for p in index.files.values()}
+    for folder, origin in folders:
+        try:
+            entries = _entries_of(folder, origin)
+        except InputError as exc:
+            report.problems.append(exc)
+            continue
+        for path in entries:
+            try:
+                data = check_entry(path)
+            except InputError as exc:
+                report.problems.append(exc)
+                continue
+            if str(path) not in seen:
+                try:
+                    _add(index, path, data)
+                except InputError as exc:
+                    report.problems.append(exc)
+                    continue
+            if "bc_sigma" not in data:
+                report.warnings.append(f"{path}: no bc_sigma (the BC's relative uncertainty): a solve takes the BC "
+                                       "as exact")
+            report.checked.append(path)
+    return report

@@ -80,14 +80,25 @@ def simulate(
     """Simulate one shot and print its summary and trajectory table."""
     from dataclasses import replace
 
-    from . import report, shot as shotmod
+    from . import limits, report, shot as shotmod
     from .simulate import flat_fire_departure, simulate as run
-    from .units import to_si
 
     try:
         check_output_path(csv_out, "--csv")
         check_output_path(rrd_out, "--rrd")
         src = "command line"
+        flag_warnings: list = []
+        with limits.collecting(flag_warnings):
+            # flags are checked as a file's fields are, and errors name the flag (--mv, not launch.muzzle_velocity)
+            launch_kw = {}
+            for flag, text, key, unit in (("--mv", mv, "muzzle_velocity", "velocity"),
+                                          ("--qe", qe, "quadrant_elevation", "angle"),
+                                          ("--azimuth", azimuth, "azimuth", "angle"),
+                                          ("--latitude", latitude, "latitude", "angle")):
+                if text:
+                    launch_kw[key] = shotmod.checked(text, unit, key, flag, src)
+            winds = {flag: shotmod.checked(text, "velocity", "wind", flag, src)
+                     for flag, text in (("--tailwind", tailwind), ("--crosswind", crosswind)) if text}
         if shot_file is not None:
             s = shotmod.load_shot(shot_file)
             if bullet:
@@ -96,16 +107,9 @@ def simulate(
             if not (bullet and mv and qe):
                 raise InputError(src, "--bullet/--mv/--qe", "a SHOT.toml file, or all of --bullet, --mv and --qe", None)
             doc = {"bullet": bullet, "launch": {"muzzle_velocity": mv, "quadrant_elevation": qe}}
-            s = shotmod.shot_from_dict(doc, src)
-        launch_kw = {}
-        if mv:
-            launch_kw["muzzle_velocity"] = to_si(mv, "velocity", field="--mv", source=src)
-        if qe:
-            launch_kw["quadrant_elevation"] = to_si(qe, "angle", field="--qe", source=src)
-        if azimuth:
-            launch_kw["azimuth"] = to_si(azimuth, "angle", field="--azimuth", source=src)
-        if latitude:
-            launch_kw["latitude"] = to_si(latitude, "angle", field="--latitude", source=src)
+            s = shotmod.shot_from_dict(doc, src, check_numerics=False)
+            s.warnings = []   # the flags' own warnings (below) name the flags
+        s.warnings = list(s.warnings) + [w for w in flag_warnings if w not in s.warnings]
         s = replace(s, launch=replace(s.launch, **launch_kw))
         mtab = {}
         if model:
@@ -117,7 +121,17 @@ def simulate(
         if max_range:
             mtab["max_range"] = max_range
         if mtab:
-            parsed = shotmod.parse_model(mtab, src)
+            flags = {"model.solver": "--model", "model.method": "--method", "model.step": "--step",
+                     "model.max_range": "--max-range"}
+            try:
+                with limits.collecting() as model_warnings:
+                    parsed = shotmod.parse_model(mtab, src)
+            except InputError as exc:
+                raise InputError(src, flags.get(exc.field, exc.field), exc.expected, exc.got) from None
+            for w in model_warnings:
+                for f, flag in flags.items():
+                    w = w.replace(f"field '{f}'", f"field '{flag}'")
+                s.warnings.append(w)
             upd = {}
             if model:
                 upd["solver"] = parsed.solver
@@ -127,13 +141,24 @@ def simulate(
                 upd.update(step_range=parsed.step_range, step_time=parsed.step_time, ranges=None)
             if max_range:
                 upd["max_range"] = parsed.max_range
+            given = dict(s.model.given)
+            if step:
+                given.pop("ranges", None)
+                given["step"] = ("--step", step)
+            if max_range:
+                given["max_range"] = ("--max-range", max_range)
+            upd["given"] = given
             s = replace(s, model=replace(s.model, **upd))
         if crosswind or tailwind:
             w = s.wind
             s = replace(s, wind=shotmod.ConstantWind(
-                tail=to_si(tailwind, "velocity", field="--tailwind", source=src) if tailwind else getattr(w, "tail", 0.0),
+                tail=winds["--tailwind"] if tailwind else getattr(w, "tail", 0.0),
                 vertical=getattr(w, "vertical", 0.0),
-                cross=to_si(crosswind, "velocity", field="--crosswind", source=src) if crosswind else getattr(w, "cross", 0.0)))
+                cross=winds["--crosswind"] if crosswind else getattr(w, "cross", 0.0)))
+        with limits.collecting(s.warnings):   # the numerics against the flight, flags applied, before any work
+            limits.check_shot_numerics(s)
+        shot_src = str(shot_file) if shot_file is not None else src
+        solver_field = "--model" if model else "model.solver"
         if model_file is not None:
             if s.model.solver != "point-mass":
                 raise InputError("command line", "--model-file", "the point-mass solver (an extended model is a point-mass model)",
@@ -142,13 +167,26 @@ def simulate(
             tr = simulate_with_model(s, model_file)
             s.inputs = dict(s.inputs, **{str(model_file): "model file"})
         else:
-            tr = run(s)
+            try:
+                tr = run(s)
+            except InputError as exc:
+                if exc.field != "aero":
+                    raise
+                raise InputError(shot_src, solver_field, f"a solver this projectile can fly: {s.model.solver} needs "
+                                 f"{exc.expected}, which {s.projectile.name!r} has not", s.model.solver) from None
+            except ValueError as exc:   # a solver that cannot take this shot (flat-fire-analytic: a constant Cd)
+                raise InputError(shot_src, solver_field, f"a solver that can take this shot ({exc})",
+                                 s.model.solver) from None
     except InputError as exc:
         _fail(exc)
     except ValueError as exc:
         _fail(exc)
 
+    for w in s.warnings:
+        cli_common.say_warning(w)
     result = tr.to_json()
+    if s.warnings:
+        result["warnings"] = list(s.warnings)
     result["projectile"] = {"name": s.projectile.name, "id": s.projectile.id, "drag": s.projectile.drag.label,
                             "mass_kg": s.projectile.mass, "diameter_m": s.projectile.diameter}
     if s.projectile.twist:

@@ -89,7 +89,7 @@ LIMITS: dict[str, Limit] = {
         "a projectile diameter", "mm", (2, 410), (0.1, 2000),
         "from a 4.5 mm pellet (.17 = 4.4 mm) to a 16 in (406 mm) naval shell", scale=1e-3),
     "length": Limit(
-        "a projectile length", "mm", (2, 3000), (0.1, 20000), "a 122 mm rocket is 2.9 m long", scale=1e-3),
+        "a projectile length", "mm", (2, 8000), (0.1, 20000), "a 122 mm rocket is ~3 m long, a 300 mm rocket ~7.6 m", scale=1e-3),
     "twist": Limit(
         "a rifling twist (length per turn)", "mm", (50, 20000), (1, 1000000),
         "1:7 in (178 mm) is a fast rifle twist, artillery turns once in 20-30 calibres (2-5 m)", scale=1e-3,
@@ -363,7 +363,7 @@ def drag_k(projectile, atmosphere, v0: float) -> float:
     try:
         rho, a = atmosphere.density_and_sound_speed(np.array([atmosphere.altitude_m]))
         rho, a = float(rho[0]), float(a[0])
-    except Exception:
+    except (AttributeError, TypeError, ValueError, IndexError):  # an atmosphere without a table: sea level
         rho, a = 1.225, 340.3
     cd = float(projectile.drag.cd(v0 / a)) if a > 0 else 0.3
     return rho * projectile.area * cd / (2.0 * projectile.mass)
@@ -388,7 +388,7 @@ def check_dt(dt: float, flight: FlightEstimate, *, source, field, typed, per_ste
     hi = flight.time_s / MIN_STEPS_PER_FLIGHT
     sensible = f"a time step between {lo:g} s and {max(hi, lo):.3g} s (1/{MIN_STEPS_PER_FLIGHT} of {what_flight}, " \
                f"estimated at {flight.time_s:.3g} s)"
-    if dt > hi and hi >= lo:
+    if dt > hi >= lo:
         raise InputError(source, field, sensible + "; a coarser step is not a solution of the equations of motion",
                          typed)
     check_step_count(steps=trajectories * flight.time_s / dt, source=source, field=field, typed=typed,
@@ -461,3 +461,22 @@ def check_shot_numerics(shot, *, names: dict | None = None, warnings: list | Non
                           typed=names.get("max_time", (None, f"{m.max_time:g} s"))[1], warnings=warnings,
                           sensible="a run short enough to print every integrator step (or give [model] step)")
     return flight
+
+
+def number(value, *, source, field, what: str = "a bare number") -> float:
+    """A conventionally unit-less input (a gradient, a Cd, a weight): an int, a float or a numeric string such as
+    "0.02"; anything else is an InputError naming the field (never a bare ValueError)."""
+    if isinstance(value, bool):
+        raise InputError(source, field, what, value)
+    if isinstance(value, (int, float)):
+        x = float(value)
+    elif isinstance(value, str):
+        try:
+            x = float(value.strip())
+        except ValueError:
+            raise InputError(source, field, what + " (without a unit)", value) from None
+    else:
+        raise InputError(source, field, what, value)
+    if not math.isfinite(x):
+        raise InputError(source, field, "a finite number", value)
+    return x

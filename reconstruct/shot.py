@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import math
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from . import bullets
+from . import bullets, limits
 from .errors import InputError
 from .projectile import Projectile
 from .units import to_si
@@ -42,6 +41,8 @@ class ModelSettings:
     max_range: float | None = None   # stop here (m)
     max_time: float = 300.0          # s
     gravity: float = 9.80665
+    # attribute -> (field, text as typed) of the settings the user gave: the numerics checks name them
+    given: dict = field(default_factory=dict, compare=False, repr=False)
 
 
 @dataclass
@@ -53,6 +54,7 @@ class Shot:
     model: ModelSettings = field(default_factory=ModelSettings)
     source: str | None = None
     inputs: dict = field(default_factory=dict)  # path -> role, for provenance
+    warnings: list = field(default_factory=list)  # plausible-but-unusual inputs (reconstruct.limits)
 
 
 def _check_keys(table, allowed, prefix, source):
@@ -87,25 +89,17 @@ def parse_launch(t: dict, source, *, need_qe=True) -> Launch:
                     "muzzle_velocity_sigma", "muzzle_yaw", "muzzle_yaw_rate"}, "launch", source)
     if "muzzle_velocity" not in t:
         raise InputError(source, "launch.muzzle_velocity", "a speed such as '2800 ft/s'", None)
-    mv = to_si(t["muzzle_velocity"], "velocity", field="launch.muzzle_velocity", source=source)
-    if not mv > 0:
-        raise InputError(source, "launch.muzzle_velocity", "a positive speed", t["muzzle_velocity"])
+    mv = checked(t["muzzle_velocity"], "velocity", "muzzle_velocity", "launch.muzzle_velocity", source)
     qe = 0.0
     if "quadrant_elevation" in t:
-        qe = to_si(t["quadrant_elevation"], "angle", field="launch.quadrant_elevation", source=source)
-        if not -math.pi / 2 < qe < math.pi / 2:
-            raise InputError(source, "launch.quadrant_elevation", "an angle between -90 and 90 deg", t["quadrant_elevation"])
+        qe = checked(t["quadrant_elevation"], "angle", "quadrant_elevation", "launch.quadrant_elevation", source)
     elif need_qe:
         raise InputError(source, "launch.quadrant_elevation", "an angle such as '2.5 deg'", None)
-    az = to_si(t["azimuth"], "angle", field="launch.azimuth", source=source) if "azimuth" in t else 0.0
-    mh = to_si(t["muzzle_height"], "length", field="launch.muzzle_height", source=source) if "muzzle_height" in t else 0.0
-    if mh < 0:
-        raise InputError(source, "launch.muzzle_height", "a height above the ground (>= 0)", t["muzzle_height"])
+    az = checked(t["azimuth"], "angle", "azimuth", "launch.azimuth", source) if "azimuth" in t else 0.0
+    mh = checked(t["muzzle_height"], "length", "muzzle_height", "launch.muzzle_height", source) if "muzzle_height" in t else 0.0
     lat = None
     if "latitude" in t:
-        lat = to_si(t["latitude"], "angle", field="launch.latitude", source=source)
-        if abs(lat) > math.pi / 2 + 1e-12:
-            raise InputError(source, "launch.latitude", "a latitude between -90 and 90 deg", t["latitude"])
+        lat = checked(t["latitude"], "angle", "latitude", "launch.latitude", source)
     yaw = _pair(t, "muzzle_yaw", "angle", source)
     rate = _pair(t, "muzzle_yaw_rate", "angular_velocity", source)
     return Launch(mv, qe, az, mh, lat, yaw, rate)
@@ -118,7 +112,13 @@ def _pair(t, key, kind, source):
     v = t[key]
     if not isinstance(v, list) or len(v) != 2:
         raise InputError(source, f"launch.{key}", "two quantities [pitch, yaw], e.g. ['0 deg', '0.5 deg']", v)
-    return tuple(to_si(x, kind, field=f"launch.{key}[{j}]", source=source) for j, x in enumerate(v))
+    return tuple(checked(x, kind, key, f"launch.{key}[{j}]", source) for j, x in enumerate(v))
+
+
+def checked(value, unit_kind: str, limit_kind: str, field_name: str, source, *, allow_bare: bool = False) -> float:
+    """A quantity converted to SI and checked against its stated ranges (reconstruct/limits.py)."""
+    v = to_si(value, unit_kind, field=field_name, source=source, allow_bare=allow_bare)
+    return limits.check(limit_kind, v, source=source, field=field_name, typed=value)
 
 
 def parse_wind(t: dict, source) -> Wind:
@@ -128,26 +128,34 @@ def parse_wind(t: dict, source) -> Wind:
         if by not in ("range", "height"):
             raise InputError(source, "wind.by", "'range' or 'height'", by)
         starts, vecs = [], []
+        if not isinstance(t["layers"], list) or not t["layers"]:
+            raise InputError(source, "wind.layers", "one or more layers such as [{from = '0 m', cross = '2 m/s'}]",
+                             t["layers"])
         for j, layer in enumerate(t["layers"]):
             f = f"wind.layers[{j}]"
             _check_keys(layer, {"from", "tail", "cross", "vertical"}, f, source)
             if "from" not in layer:
                 raise InputError(source, f + ".from", f"the {by} where this layer starts, e.g. '0 m'", None)
-            starts.append(to_si(layer["from"], "length", field=f + ".from", source=source))
-            vecs.append(tuple(to_si(layer.get(c, "0 m/s"), "velocity", field=f"{f}.{c}", source=source)
+            starts.append(checked(layer["from"], "length", "wind_layer_from", f + ".from", source))
+            if starts[-1] in starts[:-1]:
+                raise InputError(source, f + ".from", f"each layer starting at its own {by} (layer "
+                                 f"{starts.index(starts[-1])} starts there too)", layer["from"])
+            vecs.append(tuple(checked(layer.get(c, "0 m/s"), "velocity", "wind", f"{f}.{c}", source)
                               for c in ("tail", "vertical", "cross")))
         if starts != sorted(starts):
-            raise InputError(source, "wind.layers", "layers in increasing order of 'from'", starts)
+            raise InputError(source, "wind.layers", "layers in increasing order of 'from'",
+                             [layer.get("from") for layer in t["layers"]])
         return LayeredWind(by, tuple(starts), tuple(vecs))
-    comps = {c: to_si(t[c], "velocity", field=f"wind.{c}", source=source) if c in t else 0.0
+    comps = {c: checked(t[c], "velocity", "wind", f"wind.{c}", source) if c in t else 0.0
              for c in ("tail", "cross", "vertical")}
     return ConstantWind(tail=comps["tail"], vertical=comps["vertical"], cross=comps["cross"])
 
 
 def parse_model(t: dict, source) -> ModelSettings:
     _check_keys(t, {"solver", "method", "dt", "rtol", "atol", "max_step", "step", "ranges", "max_range",
-                    "max_time", "gravity"}, "model", source)
+                    "max_time", "gravity", "gravity_override"}, "model", source)
     m = ModelSettings()
+    m.given = {k: (f"model.{k}", t[k]) for k in ("dt", "max_step", "max_time", "step", "ranges", "max_range") if k in t}
     if "solver" in t:
         if t["solver"] not in SOLVERS:
             raise InputError(source, "model.solver", "one of " + ", ".join(SOLVERS), t["solver"])
@@ -158,17 +166,20 @@ def parse_model(t: dict, source) -> ModelSettings:
         m.method = t["method"]
     for key in ("dt", "max_step", "max_time"):
         if key in t:
-            v = to_si(t[key], "time", field=f"model.{key}", source=source)
-            if not v > 0:
-                raise InputError(source, f"model.{key}", "a positive time", t[key])
-            setattr(m, key, v)
+            setattr(m, key, checked(t[key], "time", key, f"model.{key}", source))
     for key in ("rtol", "atol"):
         if key in t:
-            if not isinstance(t[key], (int, float)) or not t[key] > 0:
+            if isinstance(t[key], bool) or not isinstance(t[key], (int, float)) or not t[key] > 0:
                 raise InputError(source, f"model.{key}", "a positive number", t[key])
-            setattr(m, key, float(t[key]))
+            setattr(m, key, limits.check(key, float(t[key]), source=source, field=f"model.{key}", typed=t[key]))
+    override = t.get("gravity_override", False)
+    if not isinstance(override, bool):
+        raise InputError(source, "model.gravity_override", "true or false", override)
+    if override and "gravity" not in t:
+        raise InputError(source, "model.gravity", "a gravity with gravity_override = true", None)
     if "gravity" in t:
-        m.gravity = to_si(t["gravity"], "acceleration", field="model.gravity", source=source)
+        m.gravity = checked(t["gravity"], "acceleration", "gravity_override" if override else "gravity",
+                            "model.gravity", source)
     if "step" in t:
         try:
             m.step_range = to_si(t["step"], "length", field="model.step", source=source)
@@ -179,17 +190,19 @@ def parse_model(t: dict, source) -> ModelSettings:
                 raise InputError(source, "model.step", "an output step in range ('50 m') or time ('0.1 s')", t["step"]) from None
         if not (m.step_range or m.step_time) or (m.step_range or m.step_time) <= 0:
             raise InputError(source, "model.step", "a positive step", t["step"])
+        if m.step_range:
+            limits.check("output_step_range", m.step_range, source=source, field="model.step", typed=t["step"])
+        else:
+            limits.check("output_step_time", m.step_time, source=source, field="model.step", typed=t["step"])
     if "ranges" in t:
         if not isinstance(t["ranges"], list) or not t["ranges"]:
             raise InputError(source, "model.ranges", "a list of ranges such as ['100 m', '200 m']", t["ranges"])
-        rs = tuple(to_si(r, "length", field=f"model.ranges[{j}]", source=source) for j, r in enumerate(t["ranges"]))
-        if any(r < 0 for r in rs):
-            raise InputError(source, "model.ranges", "non-negative ranges", t["ranges"])
+        limits.check_count("output_rows", len(t["ranges"]), source=source, field="model.ranges",
+                           typed=f"a list of {len(t['ranges'])} ranges")
+        rs = tuple(checked(r, "length", "output_range", f"model.ranges[{j}]", source) for j, r in enumerate(t["ranges"]))
         m.ranges = tuple(sorted(rs))
     if "max_range" in t:
-        m.max_range = to_si(t["max_range"], "length", field="model.max_range", source=source)
-        if not m.max_range > 0:
-            raise InputError(source, "model.max_range", "a positive range", t["max_range"])
+        m.max_range = checked(t["max_range"], "length", "max_range", "model.max_range", source)
     return m
 
 
@@ -203,16 +216,24 @@ def parse_atmosphere(t: dict | None, source, base_dir):
 SHOT_KEYS = {"bullet", "projectile", "launch", "atmosphere", "wind", "model", "shot", "title", "description"}
 
 
-def shot_from_dict(doc: dict, source: str | None = None, base_dir: Path | None = None) -> Shot:
-    _check_keys(doc, SHOT_KEYS, "(top level)", source)
-    proj = parse_projectile(doc, source, base_dir)
-    if "launch" not in doc:
-        raise InputError(source, "launch", "a [launch] table with muzzle_velocity and quadrant_elevation", None)
-    launch = parse_launch(doc["launch"], source)
-    atmos = parse_atmosphere(doc.get("atmosphere"), source, base_dir)
-    wind = wind_for(doc, atmos, launch, source)
-    model = parse_model(doc.get("model", {}), source)
-    return Shot(proj, atmos, launch, wind, model, source)
+def shot_from_dict(doc: dict, source: str | None = None, base_dir: Path | None = None, *,
+                   check_numerics: bool = True) -> Shot:
+    """A Shot from a parsed SHOT.toml. Plausible-but-unusual values end up in ``Shot.warnings``; with
+    ``check_numerics`` the [model] steps are judged against the flight (reconstruct.limits)."""
+    with limits.collecting() as warns:
+        _check_keys(doc, SHOT_KEYS, "(top level)", source)
+        proj = parse_projectile(doc, source, base_dir)
+        if "launch" not in doc:
+            raise InputError(source, "launch", "a [launch] table with muzzle_velocity and quadrant_elevation", None)
+        launch = parse_launch(doc["launch"], source)
+        atmos = parse_atmosphere(doc.get("atmosphere"), source, base_dir)
+        wind = wind_for(doc, atmos, launch, source)
+        model = parse_model(doc.get("model", {}), source)
+        shot = Shot(proj, atmos, launch, wind, model, source)
+        if check_numerics:
+            limits.check_shot_numerics(shot)
+    shot.warnings = warns
+    return shot
 
 
 def wind_for(doc: dict, atmos, launch: Launch, source) -> Wind:
