@@ -42,7 +42,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 
-import independent_forward as fwd  # noqa: E402
+import independent_forward as fwd
 
 BULLET_ID = "litz-308-175-smk-g7"
 BULLET = fwd.SMK_308_175             # its mass, diameter and G7 BC (tests check them against bullets_db)
@@ -136,7 +136,7 @@ def noisy_direction(azimuth: float, path_angle: float, sigma: float, rng: np.ran
 def case_dict(truth: Truth, sigma_deg: float, *, samples: int, seed: int, noise: bool = True,
               noise_seed: int = 0) -> dict:
     """The scene as a case (schema of cases/outdoor-rifle-wall-300m.toml), evidence = truth + stated noise."""
-    rng = _scene_rng(noise_seed, truth.setting, truth.index, 1 + int(round(100 * sigma_deg)))
+    rng = _scene_rng(noise_seed, truth.setting, truth.index, 1 + round(100 * sigma_deg))
     az, pa = math.radians(truth.arrival_azimuth_deg), math.radians(truth.arrival_path_angle_deg)
     pos = np.asarray(truth.impact, float)
     if noise:
@@ -266,21 +266,22 @@ def _cell(s: dict) -> str:
 
 def markdown(records: dict, command: str, samples: int, seed: int, elapsed: float) -> str:
     try:
-        commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
-                                text=True, timeout=10).stdout.strip()
+        commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], check=False,
+                                capture_output=True, text=True, timeout=10).stdout.strip()
     except Exception:   # noqa: BLE001 - the commit is only informative
         commit = "?"
     lines = ["# Independent calibration of `solve` (issue 11, item 5)", "",
-             f"Command: `{command}`  ", f"Commit: {commit}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
-             f"{samples} samples per solve, seed {seed}, {elapsed / 60:.1f} min.", "",
-             "Truths flown forward by `benchmarks/independent_forward.py` (own point-mass derivative, ICAO "
+             f"Command: `{command}`  ",
+             (f"Commit: {commit}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
+              f"{samples} samples per solve, seed {seed}, {elapsed / 60:.1f} min."), "",
+             ("Truths flown forward by `benchmarks/independent_forward.py` (own point-mass derivative, ICAO "
              "troposphere, G7 table, scipy DOP853 rtol = atol = 1e-10), drawn from priors other than the solver's "
              "(see the header of `benchmarks/calibration_independent.py`); bullet litz-308-175-smk-g7, "
              "muzzle velocity 790 ± 15 m/s (truth drawn from it), muzzle 0.3–1.8 m, position σ 1 cm, "
              "range limits 10–1500 m. Coverage ± binomial standard error; pass bands of the issue: "
-             "95 %: 92–98.5 %, 50 %: 42–58 %.", "",
-             "| setting | angle σ | n | 95 % region | 50 % region | 95 % range interval | 50 % range interval | "
-             "median headline error | median area 95 % / 50 % | contradictions |",
+             "95 %: 92–98.5 %, 50 %: 42–58 %."), "",
+             ("| setting | angle σ | n | 95 % region | 50 % region | 95 % range interval | 50 % range interval | "
+             "median headline error | median area 95 % / 50 % | contradictions |"),
              "|---|---|---|---|---|---|---|---|---|---|"]
     for (setting, sigma), recs in records.items():
         if not recs:
@@ -290,9 +291,9 @@ def markdown(records: dict, command: str, samples: int, seed: int, elapsed: floa
                      f"{_cell(s['in50'])} | {_cell(s['range95'])} | {_cell(s['range50'])} | "
                      f"{s['median_error_m']:.1f} m | {s['median_area95_m2']:.0f} / {s['median_area50_m2']:.0f} m² | "
                      f"{s['contradictions']} |")
-    lines += ["", "Issue 11's table (40 scenes uniform in range 50–600 m, another program): 95 % region 35/40 and "
+    lines += ["", ("Issue 11's table (40 scenes uniform in range 50–600 m, another program): 95 % region 35/40 and "
               "33/40, 50 % region 15/40 and 9/40, 95 % range interval 30/40 and 24/40, median headline error 77 m "
-              "and 162 m at σ 0.5° / 2°.", ""]
+              "and 162 m at σ 0.5° / 2°."), ""]
     return "\n".join(lines)
 
 

@@ -12,8 +12,8 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-import calibration_independent as cal  # noqa: E402
-import independent_forward as fwd  # noqa: E402
+import calibration_independent as cal
+import independent_forward as fwd
 
 G = 9.80665
 
