@@ -6,22 +6,23 @@ from pathlib import Path
 from typing import Optional
 
 import typer
-from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
+from . import cli_common
 from .errors import InputError
 
-out = Console()
-err = Console(stderr=True)
+out = cli_common.out
+err = cli_common.err
 
 
-def _fail(exc):
-    err.print(f"[bold red]error:[/] {exc}", highlight=False)
-    raise typer.Exit(2)
+def _fail(exc, json_out=False):
+    cli_common.fail(exc, cli_common.EXIT_INPUT, json_out=json_out)
 
 
 def firing_table(
-    shot_file: Path = typer.Argument(..., help="SHOT.toml with a [firing_table] table (docs/firing_table.md)"),
+    shot_file: Path = typer.Argument(..., help="SHOT.toml, optionally with a [firing_table] table of elevations "
+                                    "(without one: a default set for the projectile; docs/firing_table.md)"),
     json_out: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
     csv_out: Optional[Path] = typer.Option(None, "--csv", help="write the table as CSV"),
     model_file: Optional[Path] = typer.Option(None, "--model-file", help="an extended model written by `diagnose --model-file-out`"),
@@ -49,9 +50,9 @@ def firing_table(
         else:
             table = ftmod.compute(shot, spec)
     except InputError as exc:
-        _fail(exc)
+        _fail(exc, json_out)
     except ValueError as exc:
-        _fail(exc)
+        _fail(exc, json_out)
     table["notes"] = list(table.get("notes", [])) + ext_notes
     table["projectile"] = {"name": shot.projectile.name, "id": shot.projectile.id}
     table["launch"] = {"muzzle_velocity_mps": shot.launch.muzzle_velocity}
@@ -74,7 +75,7 @@ def firing_table(
                    ("dX/1% rho m", "dX_air_density_m", ".2f"), ("dX/1°C m", "dX_air_temperature_m", ".2f")]
     groups = [elements + corrections[1:]] if out.width >= 140 else [elements, corrections]
     for j, cols in enumerate(groups):
-        title = (f"Firing table — {shot.projectile.name} ({table['solver']}), MV {shot.launch.muzzle_velocity:.1f} m/s"
+        title = (f"Firing table — {escape(shot.projectile.name)} ({table['solver']}), MV {shot.launch.muzzle_velocity:.1f} m/s"
                  if j == 0 else "Unit corrections (range X, drift Z)")
         t = Table(title=title)
         for head, _, _ in cols:
@@ -85,7 +86,7 @@ def firing_table(
     out.print("corrections: central differences per +1 m/s MV, +1 m/s tailwind, +1 m/s crosswind (from the left), "
               "+1 % density, +1 °C (speed of sound only)", highlight=False)
     for n in table["notes"]:
-        out.print(f"note: {n}", highlight=False)
+        out.print(f"note: {n}", highlight=False, markup=False)  # notes name [firing_table] literally
 
 
 def register(app):

@@ -41,6 +41,30 @@ MAX_ROWS = 2000
 class FiringTableSpec:
     elevations: np.ndarray                      # rad
     factors: FactorPolynomials | None = None
+    elevations_source: str = "[firing_table]"   # or "default" (no [firing_table] in the input)
+    note: str | None = None                     # says which default set was used
+
+
+# Elevations used when the input has no [firing_table]: flat fire to the maximum-range elevation (about 30-35 deg for
+# a bullet, 45-55 deg for a shell or a rocket) and a little beyond, in steps a table of that kind is read in.
+DEFAULT_ELEVATIONS_DEG = {
+    "small arms": (tuple(0.5 * k for k in range(1, 11)) + tuple(range(10, 50, 5)),
+                   "0.5 to 5 deg by 0.5 deg, then 10 to 45 deg by 5 deg"),
+    "artillery or rocket": (tuple(range(5, 65, 5)), "5 to 60 deg by 5 deg"),
+}
+ARTILLERY_CALIBRE_M = 0.020   # 20 mm and more: a shell (artillery, cannon), not small arms
+
+
+def default_spec(shot, source, ff: dict | None = None) -> FiringTableSpec:
+    """The default elevations for the shot's projectile (a rocket or a calibre of 20 mm and more: artillery)."""
+    from .rocket import rocket_for_projectile
+    big = rocket_for_projectile(shot.projectile) is not None or shot.projectile.diameter >= ARTILLERY_CALIBRE_M
+    kind = "artillery or rocket" if big else "small arms"
+    deg, text = DEFAULT_ELEVATIONS_DEG[kind]
+    factors = polynomials_from_table(ff, source) if ff is not None else None
+    note = (f"no [firing_table] in the input: default elevations for {kind}, {text} "
+            "(give [firing_table] elevations or qe_from/qe_to/qe_step for others)")
+    return FiringTableSpec(np.radians(np.array(deg, float)), factors, "default", note)
 
 
 def spec_from_table(t: dict | None, source, ff: dict | None = None) -> FiringTableSpec:
@@ -84,19 +108,22 @@ def spec_from_table(t: dict | None, source, ff: dict | None = None) -> FiringTab
 
 
 def load_input(path):
-    """(Shot, FiringTableSpec) from a SHOT.toml with a [firing_table] table (and optional [fitting_factors])."""
+    """(Shot, FiringTableSpec) from a SHOT.toml with an optional [firing_table] table (default elevations without
+    one, see default_spec) and optional [fitting_factors]."""
     from . import shot as shotmod
     path = Path(path)
     doc = shotmod.read_toml(path)
     ft = doc.pop("firing_table", None)
     ff = doc.pop("fitting_factors", None)
     src = str(path)
-    spec = spec_from_table(ft, src, ff)
+    spec = spec_from_table(ft, src, ff) if ft is not None else None
     launch = doc.get("launch")
     if isinstance(launch, dict) and "quadrant_elevation" not in launch:   # the table gives the elevations
         doc["launch"] = {**launch, "quadrant_elevation": "0 deg"}
     s = shotmod.shot_from_dict(doc, src, path.parent)
     s.inputs = {src: "shot"}
+    if spec is None:  # no [firing_table]: a default set that fits the projectile, and the output says so
+        spec = default_spec(s, src, ff)
     return s, spec
 
 
@@ -170,7 +197,7 @@ def compute(shot, spec: FiringTableSpec, progress=None) -> dict:
     qe = np.repeat(el, B)
     N = qe.size
     rk = rocket_for_projectile(shot.projectile)
-    notes = []
+    notes = [spec.note] if spec.note else []
     f = spec.factors.at(qe) if spec.factors is not None else Factors(np.ones(N), np.ones(N), np.ones(N))
     if rk is not None:
         from .solvers.six_dof import rocket_environment, run_rocket_batch
@@ -209,7 +236,8 @@ def compute(shot, spec: FiringTableSpec, progress=None) -> dict:
     apex = ay[:, 1].reshape(n_el, B)
     rows = []
     for i in range(n_el):
-        r = {"qe_deg": math.degrees(el[i]), "range_m": X[i, 0], "tof_s": TT[i, 0], "drift_m": Z[i, 0],
+        # qe_deg rounded: 1.5, not 1.5000000000000002
+        r = {"qe_deg": round(math.degrees(el[i]), 9), "range_m": X[i, 0], "tof_s": TT[i, 0], "drift_m": Z[i, 0],
              "apex_m": apex[i, 0], "angle_of_fall_deg": fall[i, 0], "remaining_velocity_mps": V[i, 0]}
         if spec.factors is not None:
             r.update(F_b=float(np.atleast_1d(f.thrust)[i * B]), F_l=float(np.atleast_1d(f.lift)[i * B]),
@@ -223,7 +251,11 @@ def compute(shot, spec: FiringTableSpec, progress=None) -> dict:
             notes.append(f"QE {math.degrees(el[i]):g} deg: the path did not return to the launcher's height "
                          f"within max_time {shot.model.max_time:g} s")
         rows.append(r)
-    return {"solver": solver, "rows": rows, "notes": notes,
+    if (spec.elevations_source == "default" and n_el > 1 and np.isfinite(X[:, 0]).all()
+            and int(np.argmax(X[:, 0])) == n_el - 1):
+        notes.append(f"the range still grows at the last default elevation ({math.degrees(el[-1]):g} deg): the "
+                     "maximum range lies higher; give [firing_table] elevations up to it")
+    return {"solver": solver, "elevations_source": spec.elevations_source, "rows": rows, "notes": notes,
             "perturbations": {p: UNITS[p] for p in PERTURBATIONS},
             "conventions": {"range": "to the level point (the launcher's height)", "drift": "+z, right of the line of fire",
                             "angle_of_fall": "below the horizontal, positive",
