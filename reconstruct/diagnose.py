@@ -1111,6 +1111,10 @@ def _probe_difference(ev: Evaluator, fa: Fit, fb: Fit) -> str | None:
             f"{UNIT_OF[q]} ({z:.0f} default sigmas)")
 
 
+def p_text(p: float) -> str:
+    return "p < 1e-300" if p == 0 else f"p = {p:.2g}"
+
+
 def _verdict(res: dict) -> str:
     """no_candidate | not_explained | explained | no_discrepancy."""
     if not res["candidates_tried"]:
@@ -1127,7 +1131,7 @@ def _outlier_text(o: dict) -> str:
 
 def _conclusion(res: dict) -> str:
     fq = res["fit_quality"]
-    fit_text = (f"χ²/dof = {fq['chi2_per_dof']:.4g} for n = {res['nominal']['n']} values (p = {fq['p_value']:.2g})")
+    fit_text = (f"χ²/dof = {fq['chi2_per_dof']:.4g} for n = {res['nominal']['n']} values ({p_text(fq['p_value'])})")
     verdict = res["verdict"]
     if verdict == "no_candidate":
         skipped = "; ".join(f"{k}: {v}" for k, v in res["not_applicable"].items()) or "none were asked for"
@@ -1184,7 +1188,7 @@ def _warnings(res: dict) -> list[str]:
     if res["verdict"] == "not_explained":
         fq = res["fit_quality"]
         w.append(f"the data are not explained by the model or any catalogue effect (χ²/dof = {fq['chi2_per_dof']:.4g},"
-                 f" p = {fq['p_value']:.2g})")
+                 f" {p_text(fq['p_value'])})")
     for u in res["excluded_rows"]:
         w.append("excluded " + u["text"])
     if res["duplicates"]:
@@ -1198,7 +1202,9 @@ def _warnings(res: dict) -> list[str]:
     if st.get("refined_from_s"):
         w.append(f"the automatic integration step {st['refined_from_s']:g} s was too coarse for these data "
                  f"(halving it moved the model by more than {st['tolerance_sigma']:g} sigma); used "
-                 f"{st['integration_step_s']:g} s")
+                 f"{st['integration_step_s']:g} s"
+                 + (f" (still {st['half_step_change_sigma']:.2g} sigma: the numerics limit these data)"
+                    if st["half_step_change_sigma"] > st["tolerance_sigma"] else ""))
     return w
 
 

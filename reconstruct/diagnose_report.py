@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .diagnose import p_text
 from .observations import COLUMN_OF, QUANTITIES, UNIT_OF
 
 
@@ -81,7 +82,7 @@ def _self_judgement(result: dict) -> list[str]:
     if fq:
         L += ["## Does the best model explain the data?", "",
               f"Verdict: **{result.get('verdict', '')}**. Best model: χ² = {fq['chi2']:.4g} for {fq['dof']} degrees of "
-              f"freedom, χ²/dof = {fq['chi2_per_dof']:.4g}, p = {fq['p_value']:.3g} ({fq['rule']}): "
+              f"freedom, χ²/dof = {fq['chi2_per_dof']:.4g}, {p_text(fq['p_value'])} ({fq['rule']}): "
               + ("explained within the stated sigmas." if fq["explained"] else "**not explained**."), ""]
     st = result.get("numerics")
     if st:
