@@ -11,7 +11,6 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-import typer
 from typer.testing import CliRunner
 
 from reconstruct import drag
@@ -222,3 +221,83 @@ def test_cli_unreached_ranges_in_json_and_text(tmp_path):
     f = tmp_path / "shot.toml"
     r = runner.invoke(app, ["simulate", str(f)])
     assert r.exit_code == 0 and "not reached" in r.stdout
+
+
+# ---- firing-table without [firing_table]: a default set of elevations, and it says so -------------------------
+
+FT_SMALL = """
+[projectile]
+mass = "175 gr"
+diameter = "0.308 in"
+bc = 0.243
+drag_function = "G7"
+[launch]
+muzzle_velocity = "2600 ft/s"
+"""
+
+FT_SHELL = """
+[projectile]
+mass = "15 kg"
+diameter = "105 mm"
+bc = 1.6
+drag_function = "G1"
+[launch]
+muzzle_velocity = "470 m/s"
+"""
+
+
+def ft_json(tmp_path, text):
+    f = tmp_path / "ft.toml"
+    f.write_text(text)
+    r = runner.invoke(app, ["firing-table", str(f), "--json"])
+    assert r.exit_code == 0, r.output
+    return json.loads(r.stdout)
+
+
+def test_firing_table_default_elevations_small_arms(tmp_path):
+    obj = ft_json(tmp_path, FT_SMALL)
+    assert obj["elevations_source"] == "default"
+    qe = [r["qe_deg"] for r in obj["rows"]]
+    assert qe == [0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 4.5, 5.0, 10, 15, 20, 25, 30, 35, 40, 45]
+    note = [n for n in obj["notes"] if n.startswith("no [firing_table] in the input")]
+    assert len(note) == 1 and "small arms" in note[0] and "0.5 to 5 deg by 0.5 deg" in note[0]
+    ranges = [r["range_m"] for r in obj["rows"]]
+    assert 0 < int(np.argmax(ranges)) < len(ranges) - 1   # the set straddles the maximum-range elevation
+    assert not any("still grows" in n for n in obj["notes"])
+
+
+def test_firing_table_default_elevations_artillery(tmp_path):
+    obj = ft_json(tmp_path, FT_SHELL)
+    assert obj["elevations_source"] == "default"
+    assert [r["qe_deg"] for r in obj["rows"]] == list(range(5, 65, 5))
+    assert any("artillery or rocket" in n and "5 to 60 deg by 5 deg" in n for n in obj["notes"])
+
+
+def test_firing_table_says_when_the_default_set_stops_short(tmp_path):
+    from reconstruct import firing_table as ft
+    f = tmp_path / "ft.toml"
+    f.write_text(FT_SMALL)
+    shot, spec = ft.load_input(f)
+    spec.elevations = spec.elevations[:4]           # 0.5 to 2 deg: the range still grows
+    tab = ft.compute(shot, spec)
+    assert any("still grows at the last default elevation (2 deg)" in n for n in tab["notes"])
+
+
+def test_firing_table_rocket_gets_the_artillery_set(tmp_path):
+    from reconstruct import firing_table as ft
+    f = tmp_path / "ft.toml"
+    f.write_text('bullet = "rocket-122mm-cargo"\n[launch]\nmuzzle_velocity = "26.7 m/s"\n')
+    _, spec = ft.load_input(f)
+    assert spec.elevations_source == "default" and "artillery or rocket" in spec.note
+    np.testing.assert_allclose(np.degrees(spec.elevations), np.arange(5, 65, 5))
+
+
+def test_firing_table_given_elevations_are_the_input_and_text_prints_the_table_name(tmp_path):
+    obj = ft_json(tmp_path, FT_SMALL + '[firing_table]\nelevations = ["1 deg", "2 deg"]\n')
+    assert obj["elevations_source"] == "[firing_table]"
+    assert [r["qe_deg"] for r in obj["rows"]] == [1.0, 2.0]
+    assert not any("default" in n for n in obj["notes"])
+    f = tmp_path / "ft.toml"
+    f.write_text(FT_SMALL)
+    r = runner.invoke(app, ["firing-table", str(f)])
+    assert r.exit_code == 0 and "note: no [firing_table] in the input" in r.stdout
