@@ -409,7 +409,7 @@ def _simulate_flat_fire_analytic(shot: Shot) -> Trajectory:
     x_end = extent if extent is not None else (L if L is not None else 1000.0)
     if ground_stated(shot):  # the closed form goes on below any ground: stop where it meets the stated one
         h = shot.launch.muzzle_height
-        below = lambda x: not float(ff.at(x)[1]) + h > 0  # noqa: E731  (an overflow beyond reach counts as below)
+        below = lambda x: not float(ff.at(x)[1]) + h > 0  # an overflow beyond reach counts as below
         lo = L or 0.0
         hi = max(2.0 * lo, 100.0)
         while not below(hi) and hi < 1e9:
