@@ -115,7 +115,7 @@ def test_timer_boards_give_no_spurious_time_offset_or_drag_scale(tmp_path):
         r["at"] = ""
     cols = ["shot", "t_s", "x_m", "y_m", "z_m", "v_mps", "sigma_t_s", "at"]
     ses = load_session(write_session(tmp_path, rows, cols, name="timer"))
-    assert {(ANCHORS[a], p) for a, p in zip(ses.observations.anchor, ses.observations.placement)} == {
+    assert {(ANCHORS[a], p) for a, p in zip(ses.observations.anchor, ses.observations.placement, strict=True)} == {
         ("x", PLACED_BY_SIGMAS), ("t", PLACED_BY_ONLY)}
     res = diagnose(ses, effects=FEW, loso=False)
     assert res["selected"] == ["crosswind"], res["conclusion"]
