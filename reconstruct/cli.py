@@ -269,16 +269,17 @@ def _print_simulation(s, tr, result):
 
 
 @app.command()
-def validate(json_out: bool = typer.Option(False, "--json"),
-             only: Optional[str] = typer.Option(None, "--only", help="run one group, e.g. 'seed002-table4'"),
+def validate(json_out: bool = typer.Option(False, "--json", help="print one JSON object (groups, provenance) on stdout"),
+             only: Optional[str] = typer.Option(None, "--only", help="run one group, e.g. 'seed002-table4' "
+                                                "(an unknown name lists the groups)"),
              no_diagnosis: bool = typer.Option(False, "--no-diagnosis", help="do not diagnose the tables we cannot reproduce")):
     """Reproduce the seed papers' tables and print paper value, ours, and the difference."""
     from . import report
     from .validate import print_results, run_all
-    try:
+    try:  # an unknown or empty --only, or a missing or damaged reference file (named)
         results = run_all(only=only, progress=err, diagnose=not no_diagnosis)
-    except KeyError as exc:
-        _fail(InputError("command line", "--only", "a validation group name", str(exc)))
+    except InputError as exc:
+        _fail(exc, json_out=json_out)
     if json_out:
         print(report.dumps({"groups": results, "provenance": report.provenance()}))
         return

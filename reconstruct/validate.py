@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import InputError
 from .units import FT, GRAIN, INCH, YARD
-
 
 
 @dataclass
@@ -57,11 +57,42 @@ def _reference_dir() -> Path:
 # Peer reference outputs (gehtsoft BallisticCalculator test tables, probably JBM output)
 # ----------------------------------------------------------------------------------------------------------------
 
+GEHTSOFT_FORMAT = ("a gehtsoft reference table: 'ammo;', 'rifle;' and 'atmosphere;' header lines, a column "
+                   "header, then rows of ';'-separated numbers")
+
+
 def _parse_gehtsoft(path: Path):
-    lines = [l.strip() for l in path.read_text().splitlines() if l.strip() and not l.startswith("#")]
-    head = {l.split(";")[0]: l.split(";")[1:] for l in lines[:5]}
-    rows = [list(map(float, l.split(";"))) for l in lines[6:]]
-    return head, np.array(rows)
+    """(header fields, rows) of a gehtsoft table; a missing, empty or damaged file is an InputError naming it."""
+    text = read_reference(path)
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip() and not ln.startswith("#")]
+    head = {ln.split(";")[0]: ln.split(";")[1:] for ln in lines[:5]}
+    missing = [k for k in ("ammo", "rifle", "atmosphere") if k not in head]
+    if not lines:
+        raise InputError(str(path), "(file)", GEHTSOFT_FORMAT, "an empty file")
+    if missing:
+        raise InputError(str(path), "(file)", GEHTSOFT_FORMAT, f"no '{missing[0]};' line")
+    try:
+        rows = np.array([list(map(float, ln.split(";"))) for ln in lines[6:]], float)
+    except ValueError as exc:
+        raise InputError(str(path), "(file)", GEHTSOFT_FORMAT, f"a row that is not numbers ({exc})") from None
+    if rows.ndim != 2 or rows.shape[0] < 2 or rows.shape[1] < 9:
+        raise InputError(str(path), "(file)", GEHTSOFT_FORMAT, f"{rows.shape[0] if rows.ndim == 2 else 0} "
+                         "complete rows (at least 2 of 9 or more columns)")
+    return head, rows
+
+
+def read_reference(path: Path) -> str:
+    """The text of a reference file, or an InputError naming it (missing, unreadable, not text)."""
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        got = "missing"
+    except IsADirectoryError:
+        got = "a directory"
+    except (OSError, UnicodeDecodeError) as exc:
+        got = f"unreadable ({exc.strerror if isinstance(exc, OSError) and exc.strerror else exc})"
+    raise InputError(str(path), "(file)", "the reference file that validate compares against (packaged under "
+                     "reconstruct/data/reference; $RECONSTRUCT_REFERENCE points elsewhere)", got)
 
 
 def _num(text):
@@ -70,8 +101,8 @@ def _num(text):
 
 
 def group_gehtsoft(name: str) -> Group:
-    from .atmosphere import StationAtmosphere
     from . import drag
+    from .atmosphere import StationAtmosphere
     from .projectile import Projectile
     from .shot import Launch, ModelSettings, Shot
     from .simulate import simulate
@@ -185,19 +216,34 @@ GROUPS = {
 }
 
 
+def check_group(only: str | None) -> list[str]:
+    """The groups to run: all for None, else the one named; an empty or unknown name is an InputError that lists
+    the valid ones (an empty --only never means "every group")."""
+    if only is None:
+        return list(GROUPS)
+    valid = "one of " + ", ".join(GROUPS) + " (leave --only out to run every group)"
+    if not only.strip():
+        raise InputError("command line", "--only", "a validation group name: " + valid, only)
+    if only not in GROUPS:
+        raise InputError("command line", "--only", valid, only)
+    return [only]
+
+
 def run_all(only: str | None = None, progress=None, diagnose: bool = True) -> list[dict]:
-    """Every group (or one); a group with rows it cannot reproduce goes to the diagnosis, which names the cause."""
+    """Every group (or one); a group with rows it cannot reproduce goes to the diagnosis, which names the cause.
+
+    Raises InputError for an unknown group and for a missing or damaged reference file (naming the file)."""
     from .validation_seeds import diagnose_group
-    names = list(GROUPS)
-    if only:
-        if only not in GROUPS:
-            raise KeyError(only)
-        names = [only]
+    names = check_group(only)
     out = []
     for n in names:
         if progress is not None:
             progress.print(f"[dim]validating {n} …[/]", highlight=False)
-        g = GROUPS[n]().to_json()
+        try:
+            g = GROUPS[n]().to_json()
+        except OSError as exc:  # a data file a group reads, other than those read through read_reference
+            raise InputError(exc.filename or f"reference data of group {n}", "(file)", "a readable reference file",
+                             exc.strerror or str(exc)) from None
         if diagnose and g["reproduced"] < g["compared"]:
             if progress is not None:
                 progress.print(f"[dim]  {g['compared'] - g['reproduced']} rows not reproduced: diagnosing …[/]", highlight=False)
