@@ -178,9 +178,9 @@ def simulate(
                 raise InputError(shot_src, solver_field, f"a solver that can take this shot ({exc})",
                                  s.model.solver) from None
     except InputError as exc:
-        _fail(exc)
+        _fail(exc, json_out=json_out)
     except ValueError as exc:
-        _fail(exc)
+        _fail(exc, json_out=json_out)
 
     for w in s.warnings:
         cli_common.say_warning(w)
