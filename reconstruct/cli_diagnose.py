@@ -75,12 +75,9 @@ def register(app: typer.Typer) -> None:
         try:
             res = run_diagnose(session_file, json_out=json_out, rrd=rrd, report=report, model_file_out=model_file_out,
                                effects=effects, threshold=threshold, no_loso=no_loso, command=sys.argv)
-        except InputError as exc:
-            _err(f"error: {exc}")
-            raise typer.Exit(2)
-        except (ValueError, KeyError) as exc:
-            _err(f"error: {exc}")
-            raise typer.Exit(2)
+        except (InputError, ValueError, KeyError) as exc:
+            from . import cli_common
+            cli_common.fail(exc, cli_common.EXIT_INPUT, json_out=json_out)  # with --json also the error object
         from .cli_common import say_warning
         for w in res.get("warnings", []):     # the verdict's caveats also reach a reader of stderr
             say_warning(w)

@@ -43,13 +43,13 @@ def samples_csv(res) -> str:
 def run_solve(case_file: Path, *, samples=None, seed=None, model="point-mass", rrd=None, report_md=None,
               json_out=False, samples_out=None, model_file=None, refine_candidates=None, console_out: Console | None = None, console_err: Console | None = None,
               command: list[str] | None = None) -> int:
-    from . import report
+    from . import cli_common, report
     from .case_report import markdown
     from .inverse import solve
     from .scene import load_case
 
     out = console_out or Console()
-    err = console_err or Console(stderr=True)
+    err = console_err or cli_common.err   # one line per error off a terminal, not wrapped at 80 columns
     try:
         for p, flag in ((rrd, "--rrd"), (report_md, "--report"), (samples_out, "--samples-out")):
             check_output_path(p, flag)
@@ -75,8 +75,11 @@ def run_solve(case_file: Path, *, samples=None, seed=None, model="point-mass", r
             from .inverse import refinement_inputs
             refinement_inputs(case, model)
     except InputError as exc:
-        err.print(f"[bold red]error:[/] {exc}", highlight=False)
-        return 2
+        from rich.markup import escape
+        err.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False)  # [solver] printed literally
+        if json_out:
+            cli_common.print_json_error(exc)
+        return cli_common.EXIT_INPUT
 
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
     with Progress(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(), console=err,
