@@ -276,8 +276,10 @@ def check_count(kind: str, n: int, *, source, field, typed=None, warnings=None) 
 # ---------------------------------------------------------------------------------------------------------------
 BYTES_PER_STEP = 1500       # recorded RK4 step of one trajectory: time, state, slopes, dense data (measured ~1.3 kB)
 BYTES_PER_ROW = 500         # one output row: arrays plus its JSON text
-SECONDS_PER_STEP = {"compiled": 1e-5, "python": 1e-3}   # measured: 7 us compiled, 0.3-1.4 ms per numpy RK4 step
-MAX_SECONDS = 120.0         # "would take minutes": refused
+# measured: 7 us per compiled RK4 step, 0.3-1.4 ms per numpy RK4 step; a diagnosis evaluates every shot in some
+# hundred candidate models, ~20 ms per step and shot (radar_308_crosswind: 15 s at 100 steps, 5 shots)
+SECONDS_PER_STEP = {"compiled": 1e-5, "python": 1e-3, "diagnosis": 2e-2}
+MAX_SECONDS = 300.0         # a run estimated to take more than five minutes is refused up front
 MIN_STEPS_PER_FLIGHT = 20   # dt at most 1/20 of the flight
 
 

@@ -42,6 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import limits
 from .errors import InputError
 from .shot import Launch, _check_keys, parse_atmosphere, parse_launch, parse_projectile, parse_wind, read_toml
 from .units import to_si
@@ -168,6 +169,7 @@ class Session:
     gravity: float = 9.80665
     sigma: SigmaDefaults = field(default_factory=SigmaDefaults)
     candidate_effects: list | None = None        # restrict the catalogue (session key candidate_effects)
+    warnings: list = field(default_factory=list)  # plausible-but-unusual inputs (reconstruct.limits)
 
     @property
     def shot_ids(self) -> list[str]:
@@ -385,7 +387,37 @@ def _parse_sigma(t, source) -> SigmaDefaults:
 
 def session_from_dict(doc: dict, source: str | None = None, base_dir: Path | None = None, *,
                       rows: list[dict] | None = None) -> Session:
-    """Build a Session from a parsed TOML document; ``rows`` (dicts of CSV columns) replace the CSV file."""
+    """Build a Session from a parsed TOML document; ``rows`` (dicts of CSV columns) replace the CSV file.
+    Plausible-but-unusual values end up in ``Session.warnings``; [model] dt is judged against the flight."""
+    with limits.collecting() as warns:
+        sess = _session_from_dict(doc, source, base_dir, rows=rows)
+        check_session_numerics(sess, doc)
+    sess.warnings = warns
+    return sess
+
+
+def check_session_numerics(sess: Session, doc: dict) -> None:
+    """[model] dt against the measured flight (to the farthest observation), before any fitting: a step coarser
+    than the flight would make the diagnosis explain the numerics' error as physical effects."""
+    if sess.dt is None:
+        return
+    v = sess.observations.values
+    x_far = float(np.nanmax(v[:, 1])) if np.isfinite(v[:, 1]).any() else None
+    t_far = float(np.nanmax(v[:, 0])) if np.isfinite(v[:, 0]).any() else 0.0
+    mv = max(s.muzzle_velocity for s in sess.shots)
+    qe = max(s.quadrant_elevation for s in sess.shots)
+    k = limits.drag_k(sess.projectile, sess.atmosphere, mv)
+    flight = limits.estimate_flight(mv, qe, k=k, gravity=sess.gravity, height=sess.launch.muzzle_height,
+                                    max_range=x_far, max_time=300.0)
+    if t_far > flight.time_s:
+        flight = limits.FlightEstimate(t_far, flight.range_m)
+    limits.check_dt(sess.dt, flight, source=sess.source, field="model.dt", typed=doc["model"]["dt"],
+                    per_step_s=limits.SECONDS_PER_STEP["diagnosis"], trajectories=len(sess.shots),
+                    what_flight="the measured flight")
+
+
+def _session_from_dict(doc: dict, source: str | None = None, base_dir: Path | None = None, *,
+                       rows: list[dict] | None = None) -> Session:
     _check_keys(doc, SESSION_KEYS, "(top level)", source)
     proj = parse_projectile(doc, source, base_dir)
     if "launch" not in doc:
@@ -402,8 +434,10 @@ def session_from_dict(doc: dict, source: str | None = None, base_dir: Path | Non
             dt = to_si(doc["model"]["dt"], "time", field="model.dt", source=source)
             if not dt > 0:
                 raise InputError(source, "model.dt", "a positive time step", doc["model"]["dt"])
+            limits.check("dt", dt, source=source, field="model.dt", typed=doc["model"]["dt"])
         if "gravity" in doc["model"]:
             gravity = to_si(doc["model"]["gravity"], "acceleration", field="model.gravity", source=source)
+            limits.check("gravity", gravity, source=source, field="model.gravity", typed=doc["model"]["gravity"])
     shots_doc = doc.get("shots")
     if not isinstance(shots_doc, list) or not shots_doc:
         raise InputError(source, "shots", "one or more [[shots]] tables with id and quadrant_elevation", shots_doc)
@@ -428,6 +462,7 @@ def session_from_dict(doc: dict, source: str | None = None, base_dir: Path | Non
             mv = to_si(s["muzzle_velocity"], "velocity", field=f + ".muzzle_velocity", source=source)
             if not mv > 0:
                 raise InputError(source, f + ".muzzle_velocity", "a positive speed", s["muzzle_velocity"])
+            limits.check("muzzle_velocity", mv, source=source, field=f + ".muzzle_velocity", typed=s["muzzle_velocity"])
         az = launch.azimuth
         if "azimuth" in s:
             az = to_si(s["azimuth"], "angle", field=f + ".azimuth", source=source)

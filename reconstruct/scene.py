@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import limits
 from .errors import InputError
 from .shot import _check_keys, parse_atmosphere, parse_projectile, read_toml
 from .units import bare, to_si
@@ -385,6 +386,7 @@ class Case:
     # several possible bullets (``bullet = ["id1", "id2"]``): (id, Projectile, prior weight) each, priors summing
     # to 1; empty for the usual single bullet. ``projectile`` is then the first of them.
     bullets: list = field(default_factory=list)
+    warnings: list = field(default_factory=list)   # plausible-but-unusual inputs (reconstruct.limits)
 
     @property
     def paths(self) -> dict[str, list[Evidence]]:
@@ -567,9 +569,11 @@ def parse_constraints(t: dict | None, source, base_dir: Path | None = None) -> C
         gs = t["ground_slope"]
         if not isinstance(gs, list) or len(gs) != 2:
             raise InputError(source, "constraints.ground_slope", "two bare gradients [dU/dE, dU/dN], e.g. [0.02, 0]", gs)
-        c.ground_slope = tuple(bare(v, field=f"constraints.ground_slope[{k}]", source=source) for k, v in enumerate(gs))
-        if any(abs(s) > 1 for s in c.ground_slope):
-            raise InputError(source, "constraints.ground_slope", "gradients between -1 and 1", gs)
+        c.ground_slope = tuple(
+            limits.check("ground_slope", limits.number(v, source=source, field=f"constraints.ground_slope[{k}]",
+                                                       what="a bare gradient dU/dE or dU/dN such as 0.02"),
+                         source=source, field=f"constraints.ground_slope[{k}]", typed=v)
+            for k, v in enumerate(gs))
     if "muzzle_height" not in t:
         raise InputError(source, "constraints.muzzle_height", "the band of muzzle heights above the ground, e.g. "
                          "['1.2 m', '1.8 m']", None)
@@ -592,6 +596,7 @@ def parse_wind(t: dict | None, source) -> Wind:
     _check_keys(t, WIND_KEYS, "wind", source)
     w = Wind()
     w.speed = _q(t, "speed", "velocity", "wind", source, required=True, nonneg=True)
+    limits.check("wind", w.speed, source=source, field="wind.speed", typed=t["speed"])
     if w.speed > 0 and "from" not in t:
         raise InputError(source, "wind.from", "the azimuth the wind blows from, e.g. '270 deg'", None)
     w.from_azimuth = _q(t, "from", "angle", "wind", source, default=0.0)
@@ -606,19 +611,44 @@ def parse_solver(t: dict | None, source) -> SolverSettings:
         return s
     _check_keys(t, SOLVER_KEYS, "solver", source)
     if "samples" in t:
-        if isinstance(t["samples"], bool) or not isinstance(t["samples"], int) or not 100 <= t["samples"] <= 10_000_000:
+        if isinstance(t["samples"], bool) or not isinstance(t["samples"], int):
             raise InputError(source, "solver.samples", "an integer between 100 and 10 000 000", t["samples"])
-        s.samples = t["samples"]
+        s.samples = limits.check_count("samples", t["samples"], source=source, field="solver.samples")
     if "seed" in t:
         if isinstance(t["seed"], bool) or not isinstance(t["seed"], int) or t["seed"] < 0:
             raise InputError(source, "solver.seed", "a non-negative integer", t["seed"])
         s.seed = t["seed"]
     s.dt = _q(t, "dt", "time", "solver", source, positive=True)
+    if s.dt is not None:
+        limits.check("dt", s.dt, source=source, field="solver.dt", typed=t["dt"])
     s.min_impact_speed = _q(t, "min_impact_speed", "velocity", "solver", source, positive=True)
     return s
 
 
 def case_from_dict(doc: dict, source: str | None = None, base_dir: Path | None = None) -> Case:
+    """A Case from a parsed CASE.toml; plausible-but-unusual values end up in ``Case.warnings``."""
+    with limits.collecting() as warns:
+        case = _case_from_dict(doc, source, base_dir)
+        check_case_numerics(case, doc)
+    case.warnings = warns
+    return case
+
+
+def check_case_numerics(case: Case, doc: dict) -> None:
+    """[solver] dt against the longest flight the case considers (to max_range, else the solver's 3 km), before
+    any work: a step coarser than that flight is a numerics setting, never evidence (no "contradiction")."""
+    if case.solver.dt is None:
+        return
+    x = case.constraints.max_range or 3000.0   # inverse.DEFAULT_MAX_RANGE
+    k = limits.drag_k(case.projectile, case.atmosphere, case.muzzle_velocity)
+    flight = limits.estimate_flight(case.muzzle_velocity, 0.0, k=k, height=1e9, max_range=x, max_time=300.0)
+    n = case.solver.samples or 20000
+    # one batched RK4 step of n samples: ~1 ms of numpy overhead plus ~0.25 us per sample
+    limits.check_dt(case.solver.dt, flight, source=case.source, field="solver.dt", typed=doc["solver"]["dt"],
+                    per_step_s=1e-3 + 2.5e-7 * n, what_flight=f"a flight to {x:g} m")
+
+
+def _case_from_dict(doc: dict, source: str | None = None, base_dir: Path | None = None) -> Case:
     _check_keys(doc, CASE_KEYS, "(top level)", source)
     ct = doc.get("case")
     if ct is None:
@@ -640,6 +670,7 @@ def case_from_dict(doc: dict, source: str | None = None, base_dir: Path | None =
         raise InputError(source, "launch", "a [launch] table with muzzle_velocity and muzzle_velocity_sigma", None)
     _check_keys(lt, LAUNCH_KEYS, "launch", source)
     mv = _q(lt, "muzzle_velocity", "velocity", "launch", source, required=True, positive=True)
+    limits.check("muzzle_velocity", mv, source=source, field="launch.muzzle_velocity", typed=lt["muzzle_velocity"])
     if "muzzle_velocity_sigma" not in lt:
         raise InputError(source, "launch.muzzle_velocity_sigma", "the muzzle velocity's standard uncertainty, e.g. "
                          "'10 m/s' (shot-to-shot and lot-to-lot)", None)
@@ -720,7 +751,7 @@ def parse_bullets(doc: dict, source) -> list:
         for k, v in enumerate(wts):
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0 or not math.isfinite(v):
                 raise InputError(source, f"bullet_weights[{k}]", "a positive bare number", v)
-            w.append(float(v))
+            w.append(limits.check("bullet_weight", float(v), source=source, field=f"bullet_weights[{k}]", typed=v))
         tot = sum(w)
         w = [x / tot for x in w]
     return [(ids[k], projs[k], w[k]) for k in range(len(ids))]
