@@ -34,6 +34,59 @@ def read_doc(path) -> dict:
     return read_toml(path)
 
 
+def load_file(path) -> tuple[str, dict]:
+    """Read a file the TUI opens and check it with the parser its CLI command uses (`solve`: scene.load_case,
+    `diagnose`: observations.load_session, `simulate`: shot.load_shot); InputError if that command would refuse it.
+    Returns (kind, document): the form edits the document exactly as the file holds it."""
+    doc = read_doc(path)
+    kind = doc_kind(doc)
+    if kind == "case":
+        from ..scene import load_case
+        load_case(path)
+    elif kind == "session":
+        load_session(path)
+    else:
+        from ..shot import load_shot
+        load_shot(path)
+    return kind, doc
+
+
+def kind_screen(path) -> str:
+    """The screen a file belongs on ('case', 'diagnose', 'simulate'); 'case' when it cannot be read at all."""
+    try:
+        kind = doc_kind(read_doc(path))
+    except InputError:
+        return "case"
+    return {"case": "case", "session": "diagnose"}.get(kind, "simulate")
+
+
+def case_inputs(doc: dict, source, base_dir: Path | None = None) -> list[str]:
+    """The files a case document draws on, as `reconstruct solve` lists them for provenance (scene.load_case):
+    the case file (when ``source`` is the saved file), the bullet database files, a terrain grid, an atmosphere
+    profile. The edited-document hash is added by case_provenance."""
+    if source and Path(source).is_file() and _plain(doc) == read_doc(source):
+        from ..scene import load_case
+        return list(load_case(source).inputs)
+    # an edited (or never saved) document: what load_case would add to the case file, from the document itself
+    case = parse_case(doc, source, base_dir)
+    from .. import bullets
+    out = []
+    bid = doc.get("bullet")
+    for b in (bid if isinstance(bid, list) else [bid]):
+        if isinstance(b, str):
+            try:
+                out.append(str(bullets._db_files()[bullets.resolve_id(b)]))
+            except KeyError:
+                pass
+    if case.constraints.terrain is not None:
+        out.append(case.constraints.terrain.path)
+    atm = doc.get("atmosphere") or {}
+    if isinstance(atm, dict) and isinstance(atm.get("profile"), str):
+        p = Path(atm["profile"])
+        out.append(str(p if p.is_absolute() else Path(base_dir or ".") / p))
+    return out
+
+
 def doc_kind(doc: dict) -> str:
     """'case' | 'session' | 'shot' from the tables present."""
     if "case" in doc or "evidence" in doc:
@@ -395,15 +448,11 @@ def solve_case(doc: dict, *, samples: int, seed: int | None, progress: Callable[
     """Run the inverse solver on a case document. ``progress(fraction, stage)`` may raise Cancelled to stop."""
     import hashlib
     case = parse_case(doc, source, base_dir)
-    if source and Path(source).is_file() and not edited:
-        case.inputs = [str(source)]
-        atm = doc.get("atmosphere") or {}
-        if isinstance(atm, dict) and isinstance(atm.get("profile"), str):
-            p = Path(atm["profile"])
-            case.inputs.append(str(p if p.is_absolute() else Path(base_dir or ".") / p))
+    saved = bool(source and Path(source).is_file() and not edited and _plain(doc) == read_doc(source))
+    case.inputs = case_inputs(doc, source if saved else None, base_dir)
     from .. import inverse
     res = _solve_with_inverse(inverse, case, samples, seed, progress)
-    if edited or not (source and Path(source).is_file()):
+    if not saved:
         res.document_sha256 = hashlib.sha256(dumps_toml(doc).encode()).hexdigest()
         res.notes.append("the case was edited in the TUI and not saved: provenance holds the SHA-256 of the edited "
                          "document (save it to keep it)")

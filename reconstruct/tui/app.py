@@ -8,15 +8,17 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from textual.actions import SkipAction
 from textual.app import App
 from textual.binding import Binding
 from textual.screen import ModalScreen
+from textual.widgets import Input
 
 from ..errors import InputError
 from . import adapters
 from .screens.case import CaseScreen
 from .screens.diagnose import DiagnoseScreen
-from .screens.dialogs import Confirm, OpenFile
+from .screens.dialogs import Confirm, LoadError, OpenFile
 from .screens.help import HelpScreen
 from .screens.simulate import SimulateScreen, default_shot_doc
 from .screens.solve import SolveScreen
@@ -38,6 +40,12 @@ class ReconstructApp(App):
         Binding("f5", "goto('diagnose')", "Diagnose", show=False),
         Binding("ctrl+o", "open", "Open"),
         Binding("ctrl+q", "quit", "Quit", priority=True),
+        # Tab, shift+Tab and Enter in a form field move the focus at once, in the app's own event loop: as the
+        # screen's (non-priority) bindings they ran only after the key had travelled through the focused widget's
+        # queue, and keys typed right after them had already been sent to the field just left.
+        Binding("tab", "focus_step(1)", "Next field", show=False, priority=True),
+        Binding("shift+tab", "focus_step(-1)", "Previous field", show=False, priority=True),
+        Binding("enter", "field_enter", "Next field", show=False, priority=True),
     ]
 
     def __init__(self, path: str | Path | None = None, *, start: str | None = None) -> None:
@@ -59,13 +67,13 @@ class ReconstructApp(App):
                 self.current = self._load(self._initial_path)
             except InputError as exc:
                 self._load_error = str(exc)
+                self.current = adapters.kind_screen(self._initial_path)
         self.current = start or self.current
 
     # -- loading --------------------------------------------------------------------------------------------
     def _load(self, path: Path) -> str:
         """Read a case, session or shot file into the app state; returns the screen that shows it."""
-        doc = adapters.read_doc(path)
-        kind = adapters.doc_kind(doc)
+        kind, doc = adapters.load_file(path)
         if kind == "case":
             self.doc, self.doc_path, self.dirty = doc, path, False
             self.invalid_fields = []
@@ -103,13 +111,23 @@ class ReconstructApp(App):
         self.install_screen(DiagnoseScreen(), "diagnose")
         self.push_screen(self.current)
         if self._load_error:
-            self.notify(self._load_error, severity="error", title="Could not open", timeout=12)
+            self.show_load_error(self._initial_path, self._load_error)
+
+    def show_load_error(self, path: Path, message: str, back: str = "New case") -> None:
+        """The error of a file that cannot be opened stays on screen until the user decides what to do."""
+        def chosen(what: str | None) -> None:
+            self._load_error = None
+            if what == "open":
+                self.action_open()
+            elif what == "quit":
+                self.action_quit()
+        self.push_screen(LoadError(path, message, back), chosen)
 
     def open_path(self, path: Path) -> None:
         try:
             target = self._load(path)
         except InputError as exc:
-            self.notify(str(exc), severity="error", title="Could not open", timeout=12)
+            self.show_load_error(path, str(exc), back="Back")
             return
         screen = self.get_screen(target)
         if hasattr(screen, "mark_stale"):
@@ -152,18 +170,86 @@ class ReconstructApp(App):
         def chosen(path: Path | None) -> None:
             if path is None:
                 return
-            target_kind = adapters.doc_kind(adapters.read_doc(path)) if path.is_file() else "?"
-            if target_kind == "case" and self.dirty:
+            if adapters.kind_screen(path) == "case" and self.dirty:
                 self.push_screen(Confirm("Discard the unsaved changes to the current case?"),
                                  lambda yes: self.open_path(path) if yes else None)
             else:
                 self.open_path(path)
         self.push_screen(OpenFile(), chosen)
 
+    def action_quit(self) -> None:
+        if not self.dirty:
+            self.exit()
+            return
+        if isinstance(self.screen, Confirm) and self.screen.purpose == "quit":
+            return
+        self.push_screen(Confirm("The case has unsaved changes. Quit without saving them?", purpose="quit"),
+                         lambda yes: self.exit() if yes else None)
+
+    # -- keys that move between fields -----------------------------------------------------------------------
+    def action_focus_step(self, step: int) -> None:
+        if step > 0:
+            self.screen.focus_next()
+        else:
+            self.screen.focus_previous()
+
+    def action_field_enter(self) -> None:
+        """Enter in a form field moves on to the next one (elsewhere Enter keeps its own meaning)."""
+        from .widgets.fields import Field
+        w = self.focused
+        if not isinstance(w, Input) or not isinstance(w.parent.parent if w.parent else None, Field):
+            raise SkipAction()
+        self.screen.focus_next()
+
+    # -- the Case screen's projectile, followed by the Simulate screen -------------------------------------------
+    def case_projectile_changed(self) -> None:
+        """The bullet (or inline projectile) chosen on the Case screen becomes the Simulate screen's, unless a shot
+        file is open there (its projectile is the file's)."""
+        if self.shot_path is not None:
+            return
+        doc = self.doc
+        if isinstance(doc.get("bullet"), str):
+            self.shot_doc.pop("projectile", None)
+            self.shot_doc["bullet"] = doc["bullet"]
+        elif isinstance(doc.get("projectile"), dict):
+            self.shot_doc.pop("bullet", None)
+            self.shot_doc["projectile"] = dict(doc["projectile"])
+        else:
+            return
+        try:
+            self.get_screen("simulate").follow_projectile()
+        except KeyError:
+            pass
+
+
+def needs_terminal() -> str | None:
+    """Why the TUI cannot run here (stdin or stdout is not a terminal), or None."""
+    if not (sys.stdin.isatty() and sys.stdout.isatty()):
+        return ("reconstruct tui needs a terminal (stdin and stdout are not both a terminal); for scripts use "
+                "the commands: reconstruct solve / simulate / diagnose")
+    return None
+
+
+def run(path: str | Path | None = None, *, headless: bool = False) -> int:
+    """Run the application; returns the exit code (2 without a terminal, 70 when it could not start or crashed)."""
+    why = None if headless else needs_terminal()
+    if why:
+        print(f"error: {why}", file=sys.stderr)
+        return 2
+    app = ReconstructApp(path)
+    app.run(headless=headless)
+    if app.return_code:
+        exc = getattr(app, "_exception", None)
+        what = f"{type(exc).__name__}: {exc}" if exc is not None else f"return code {app.return_code}"
+        print(f"error: the TUI stopped on an internal error ({what}); this is a bug in reconstruct, please report "
+              "it (the traceback is above)", file=sys.stderr)
+        return 70
+    return 0
+
 
 def main(argv: list[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else argv
-    ReconstructApp(argv[0] if argv else None).run()
+    sys.exit(run(argv[0] if argv else None))
 
 
 if __name__ == "__main__":

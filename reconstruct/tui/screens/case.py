@@ -40,12 +40,24 @@ ELLIPSE = ("surface_normal", "normal_sigma", "width", "length", "width_sigma", "
            "long_axis_elevation", "long_axis_sigma")
 
 
+# what each way of giving the direction of travel needs before the item is complete
+REQUIRED = {"direction": DIRECT, "point": (),
+            "ellipse": ("surface_normal", "width", "length", "width_sigma", "length_sigma", "long_axis_azimuth",
+                        "long_axis_sigma")}
+
+
 def evidence_kind(item: dict) -> str:
     if any(k in item for k in DIRECT):
         return "direction"
     if any(k in item for k in ELLIPSE):
         return "ellipse"
     return "point"
+
+
+def missing_in_item(item: dict, kind: str) -> list[str]:
+    """The fields an evidence item still lacks for its position and its chosen kind of direction."""
+    need = ("position", "position_sigma") + tuple(REQUIRED[kind])
+    return [k for k in need if item.get(k) in (None, "", [])]
 
 
 class EvidenceForm(Widget):
@@ -66,7 +78,8 @@ class EvidenceForm(Widget):
         i = min(self.index, len(items) - 1)
         item = items[i]
         p = f"evidence[{i}]"
-        yield Label(f"Evidence item {i + 1} of {len(items)}", classes="section")
+        yield Label(f"Evidence item {i + 1} of {len(items)} (alt+↑/↓ moves it: the first is the one the bullet "
+                    "struck first)", classes="section")
         yield field("id", f"{p}.id", "text", doc)
         yield field("path (same bullet)", f"{p}.path", "text", doc, optional=True,
                     placeholder="items on one bullet path share it")
@@ -74,7 +87,7 @@ class EvidenceForm(Widget):
         yield field("position sigma", f"{p}.position_sigma", "length_or_vec3", doc,
                     placeholder="e.g. 1 cm (or E, N, U)")
         yield field("description", f"{p}.description", "text", doc, optional=True)
-        kind = evidence_kind(item)
+        kind = self.screen.item_kind(item)
         yield Horizontal(Label("direction from", classes="field-label"),
                          Select([("azimuth + path angle (rod, laser)", "direction"),
                                  ("hole ellipse on a surface", "ellipse"),
@@ -106,19 +119,14 @@ class EvidenceForm(Widget):
         if not items:
             return
         item = items[min(self.index, len(items) - 1)]
-        if event.value == evidence_kind(item):
+        if event.value == self.screen.item_kind(item):
             return
         drop = {"direction": ELLIPSE, "ellipse": DIRECT, "point": DIRECT + ELLIPSE}[event.value]
         for k in drop:
             item.pop(k, None)
-        if event.value == "direction":
-            item.setdefault("azimuth", "0 deg")
-            item.setdefault("path_angle", "0 deg")
-            item.setdefault("angle_sigma", "1 deg")
-        elif event.value == "ellipse":
-            item.update({"surface_normal": [0, -1, 0], "width": "7.6 mm", "length": "9 mm", "width_sigma": "0.2 mm",
-                         "length_sigma": "0.3 mm", "long_axis_azimuth": "90 deg", "long_axis_elevation": "0 deg",
-                         "long_axis_sigma": "3 deg"})
+        # no made-up measurements: the fields of the new kind start empty and the item is incomplete until they
+        # are entered
+        self.screen.kind_choice[id(item)] = event.value
         self.post_message(FieldChanged(None, f"evidence[{self.index}].kind", event.value))
         await self.recompose()
 
@@ -171,6 +179,7 @@ class ProjectileForm(Widget):
         else:
             return
         self.post_message(FieldChanged(None, "projectile", event.value))
+        self.app.case_projectile_changed()
         await self.recompose()
 
     def on_data_table_row_selected(self, event: DataTable.RowSelected) -> None:
@@ -180,6 +189,7 @@ class ProjectileForm(Widget):
         self.app.doc["bullet"] = bid
         self.query_one("#bullet-selected", Static).update(f"selected: [b]{bid}[/b]  (Enter on a row selects)")
         self.post_message(FieldChanged(None, "bullet", bid))
+        self.app.case_projectile_changed()
 
 
 class CaseScreen(Screen):
@@ -189,6 +199,8 @@ class CaseScreen(Screen):
         Binding("ctrl+b", "pick_bullet", "Bullet"),
         Binding("ctrl+g", "add_evidence", "Add item"),
         Binding("ctrl+y", "delete_evidence", "Del item"),
+        Binding("alt+up", "move_evidence(-1)", "Item up", show=False),
+        Binding("alt+down", "move_evidence(1)", "Item down", show=False),
         Binding("ctrl+pagedown", "tab(1)", "Next tab", show=False, priority=True),
         Binding("ctrl+pageup", "tab(-1)", "Prev tab", show=False, priority=True),
     ]
@@ -213,6 +225,12 @@ class CaseScreen(Screen):
         super().__init__()
         self.ev_index = 0
         self._stale = False
+        self.kind_choice: dict[int, str] = {}     # id(evidence item) -> the kind chosen before its fields are given
+
+    def item_kind(self, item: dict) -> str:
+        """The way the item's direction is given: from its fields, else as chosen in the form."""
+        kind = evidence_kind(item)
+        return kind if kind != "point" else self.kind_choice.get(id(item), "point")
 
     def compose(self) -> ComposeResult:
         doc = self.app.doc
@@ -249,6 +267,8 @@ class CaseScreen(Screen):
                                          for j, e in enumerate(doc.get("evidence") or [])], id="ev-list")
                         yield Button("+ add", id="ev-add", compact=True)
                         yield Button("- delete", id="ev-del", compact=True)
+                        yield Button("↑ up", id="ev-up", compact=True)
+                        yield Button("↓ down", id="ev-down", compact=True)
                     with VerticalScroll(id="ev-scroll"):
                         yield EvidenceForm(self.ev_index, id="ev-form")
             with TabPane("Constraints", id="tab-constraints"):
@@ -272,13 +292,14 @@ class CaseScreen(Screen):
 
     def _unfocus_buttons(self) -> None:
         # the add/delete buttons stay clickable but out of the Tab order (ctrl+g / ctrl+y do the same)
-        for b in self.query("#ev-add, #ev-del"):
+        for b in self.query("#ev-add, #ev-del, #ev-up, #ev-down"):
             b.can_focus = False
 
     def on_screen_resume(self) -> None:
         if self._stale:
             self._stale = False
             self.ev_index = 0
+            self.kind_choice = {}
             self.call_next(self._reload)
         else:
             self._update_title()
@@ -311,6 +332,8 @@ class CaseScreen(Screen):
                 self.validate_case()          # the form was (re)built: nothing changed
                 return
             adapters.set_path(doc, event.key, event.value)
+            if event.key.startswith("projectile.") or event.key == "bullet":
+                self.app.case_projectile_changed()
         self.app.dirty = True
         m = re.fullmatch(r"evidence\[(\d+)\]\.id", event.key)
         if m and event.value:
@@ -334,6 +357,15 @@ class CaseScreen(Screen):
                           + (f"{adapters.format_field(kept, f.kind)!r}" if kept not in (None, "") else "no value"))
             status.set_class(True, "-bad")
             return False
+        for j, item in enumerate(app.doc.get("evidence") or []):
+            if not isinstance(item, dict):
+                continue
+            missing = missing_in_item(item, self.item_kind(item))
+            if missing:
+                status.update(f"⚠ not ready to solve: evidence item {item.get('id', j + 1)} (Evidence tab) still "
+                              f"needs {', '.join(m.replace('_', ' ') for m in missing)}")
+                status.set_class(True, "-bad")
+                return False
         try:
             adapters.parse_case(app.doc, str(app.doc_path) if app.doc_path else "case",
                                 app.doc_path.parent if app.doc_path else Path.cwd())
@@ -372,6 +404,8 @@ class CaseScreen(Screen):
             await self.action_add_evidence()
         elif event.button.id == "ev-del":
             await self.action_delete_evidence()
+        elif event.button.id in ("ev-up", "ev-down"):
+            await self.action_move_evidence(-1 if event.button.id == "ev-up" else 1)
 
     async def action_add_evidence(self) -> None:
         doc = self.app.doc
@@ -380,10 +414,12 @@ class CaseScreen(Screen):
         k = len(items) + 1
         while f"E{k}" in ids:
             k += 1
-        new = {"id": f"E{k}", "position": ["0 m", "0 m", "1 m"], "position_sigma": "1 cm"}
+        # position, its sigma and the direction start empty: the item is incomplete until they are entered
+        new = {"id": f"E{k}"}
         if items and "path" in items[0]:
             new["path"] = items[0]["path"]
         items.append(new)
+        self.kind_choice[id(new)] = "direction"
         self.ev_index = len(items) - 1
         lv = self.query_one("#ev-list", ListView)
         await lv.append(ListItem(Label(new["id"])))
@@ -418,6 +454,24 @@ class CaseScreen(Screen):
 
         self.app.push_screen(Confirm(f"Delete evidence item {items[j].get('id', j + 1)}?"), really)
 
+    async def action_move_evidence(self, step: int) -> None:
+        """Move the selected item up or down the path: the order is the order the bullet struck them."""
+        items = self.app.doc.get("evidence") or []
+        j = min(self.ev_index, len(items) - 1)
+        k = j + step
+        if j < 0 or not 0 <= k < len(items):
+            return
+        items[j], items[k] = items[k], items[j]
+        lv = self.query_one("#ev-list", ListView)
+        for n in (j, k):
+            lv.children[n].query_one(Label).update(str(items[n].get("id", f"#{n + 1}")))
+        self.ev_index = k
+        lv.index = k
+        await self._rebuild_evidence_form()
+        self.app.dirty = True
+        self._update_title()
+        self.validate_case()
+
     # -- projectile ------------------------------------------------------------------------------------------
     def action_pick_bullet(self) -> None:
         async def picked(bid: str | None) -> None:
@@ -427,6 +481,7 @@ class CaseScreen(Screen):
             doc.pop("projectile", None)
             doc["bullet"] = bid
             self.app.dirty = True
+            self.app.case_projectile_changed()
             await self.query_one(ProjectileForm).recompose()
             self.query_one("#case-tabs", TabbedContent).active = "tab-projectile"
             self._update_title()

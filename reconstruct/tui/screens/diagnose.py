@@ -5,6 +5,7 @@ Runs ``reconstruct.diagnose.diagnose`` on a session (SESSION.toml) in a worker, 
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -29,10 +30,10 @@ class DiagnoseScreen(Screen):
     BINDINGS = [
         Binding("ctrl+r", "run", "Diagnose"),
         Binding("ctrl+a", "accept", "Accept", priority=True),
-        Binding("ctrl+e", "export_rrd", "Export .rrd", priority=True),
+        Binding("ctrl+e", "export_rrd", ".rrd", priority=True),
         Binding("ctrl+t", "export_report", "Report"),
-        Binding("ctrl+l", "export_model", "Model file"),
-        Binding("f6", "next_view", "Table/plots"),
+        Binding("ctrl+l", "export_model", "Model"),
+        Binding("f6", "next_view", "View"),
         Binding("ctrl+pagedown", "tab(1)", "Next tab", show=False, priority=True),
         Binding("ctrl+pageup", "tab(-1)", "Prev tab", show=False, priority=True),
     ]
@@ -143,8 +144,14 @@ class DiagnoseScreen(Screen):
         if full:
             t = self.query_one("#dg-candidates", DataTable)
             t.clear()
-            for eff, rnd, dbic, fit, sel in adapters.candidate_rows(r):
-                t.add_row(eff, dbic, sel, rnd, fit if len(fit) <= 44 else fit[:43] + "…")
+            rows = adapters.candidate_rows(r)
+            # the fitted values are never cut: they wrap, one parameter a line, in the room the other columns leave
+            used = sum(max([len(h)] + [len(row[k]) for row in rows]) + 2 for h, k in
+                       (("effect", 0), ("ΔBIC", 2), ("sel", 4), ("rnd", 1)))
+            room = max(16, (t.size.width or self.app.size.width) - used - 4)
+            for eff, rnd, dbic, fit, sel in rows:
+                lines = [ln for part in fit.split("; ") for ln in textwrap.wrap(part, room, break_on_hyphens=False)]
+                t.add_row(eff, dbic, sel, rnd, "\n".join(lines) or "", height=max(1, len(lines)))
         g = (r.get("gain") or {})
         ins, held = g.get("in_sample") or {}, g.get("held_out") or {}
         lines = [f"[b]{r.get('conclusion', '')}[/b]"]

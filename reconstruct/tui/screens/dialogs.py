@@ -64,9 +64,10 @@ class Confirm(ModalScreen[bool]):
 
     BINDINGS = [Binding("y", "yes", "Yes"), Binding("n,escape", "no", "No")]
 
-    def __init__(self, question: str) -> None:
+    def __init__(self, question: str, purpose: str = "") -> None:
         super().__init__()
         self.question = question
+        self.purpose = purpose        # e.g. "quit": the app does not ask the same question twice
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog"):
@@ -86,6 +87,37 @@ class Confirm(ModalScreen[bool]):
 
     def action_no(self) -> None:
         self.dismiss(False)
+
+
+class LoadError(ModalScreen[str | None]):
+    """A file could not be opened: its error stays until the user chooses (open another, a new case, quit)."""
+
+    BINDINGS = [Binding("ctrl+o", "choose('open')", "Open another", priority=True),
+                Binding("escape", "choose('new')", "Back"),
+                Binding("ctrl+q", "choose('quit')", "Quit", priority=True)]
+
+    def __init__(self, path, message: str, back: str = "New case") -> None:
+        super().__init__()
+        self.path, self.message, self.back = path, message, back
+
+    def compose(self) -> ComposeResult:
+        with Vertical(classes="dialog wide", id="load-error"):
+            yield Label(f"Could not open {self.path}", classes="dialog-title error")
+            yield Static(self.message, id="load-error-message", markup=False)
+            yield Static("Nothing was loaded from this file; fix it and open it again.", classes="note")
+            with Horizontal(classes="buttons"):
+                yield Button("Open another (ctrl+o)", variant="primary", id="open")
+                yield Button(f"{self.back} (esc)", id="new")
+                yield Button("Quit (ctrl+q)", id="quit")
+
+    def on_mount(self) -> None:
+        self.query_one("#open", Button).focus()
+
+    def on_button_pressed(self, event: Button.Pressed) -> None:
+        self.dismiss(event.button.id)
+
+    def action_choose(self, what: str) -> None:
+        self.dismiss(what)
 
 
 class OpenFile(ModalScreen[Path | None]):

@@ -75,7 +75,8 @@ class SimulateScreen(Screen):
             with VerticalScroll(id="sim-form"):
                 has_inline = "projectile" in doc and "bullet" not in doc
                 yield Field("bullet", "bullet", "bullet", doc.get("bullet"), optional=has_inline, id="sim-bullet",
-                            placeholder="(from the file)" if has_inline else "id or alias; ctrl+b picks")
+                            placeholder="(from the file)" if has_inline else "id or alias; ctrl+b picks",
+                            stacked=True)    # a label of its own line: the whole id fits
                 for label, key, kind, optional, hint in FORM:
                     yield Field(label, key, kind, adapters.get_path(doc, key), optional=optional,
                                 id="sim-" + key.replace(".", "-"), placeholder=hint)
@@ -106,6 +107,17 @@ class SimulateScreen(Screen):
 
     def mark_stale(self) -> None:
         self._stale = True
+
+    def follow_projectile(self) -> None:
+        """The Case screen chose another bullet: show it here (the other fields keep what was typed)."""
+        if not self.is_mounted:
+            return           # composed later, from app.shot_doc
+        bid = self.app.shot_doc.get("bullet")
+        f = self.query_one("#sim-bullet", Field)
+        if isinstance(bid, str) and not f.optional:
+            f.set_value(bid)
+        else:
+            self.mark_stale()    # an inline projectile (or back from one): the bullet field changes its meaning
 
     def on_screen_resume(self) -> None:
         if self._stale:

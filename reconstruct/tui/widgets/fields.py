@@ -49,11 +49,14 @@ class Field(Vertical):
     Field Input { width: 1fr; }
     Field .field-error { color: $error; height: auto; padding-left: 22; display: none; }
     Field.-error .field-error { display: block; }
+    Field.-stacked > Horizontal { height: 2; layout: vertical; }
+    Field.-stacked Label.field-label { width: 100%; }
+    Field.-stacked .field-error { padding-left: 0; }
     """
 
     def __init__(self, label: str, key: str, kind: str = "text", value=None, *, optional: bool = False,
-                 placeholder: str = "", help: str = "", id: str | None = None) -> None:
-        super().__init__(id=id)
+                 placeholder: str = "", help: str = "", id: str | None = None, stacked: bool = False) -> None:
+        super().__init__(id=id, classes="-stacked" if stacked else None)
         self.label, self.key, self.kind, self.optional = label, key, kind, optional
         self._initial = format_field(value, kind)
         hint = _hint(kind)

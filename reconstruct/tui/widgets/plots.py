@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from rich.text import Text
 from textual_plotext import PlotextPlot
 
 
@@ -32,7 +33,7 @@ class Plot(PlotextPlot):
         plt.clear_figure()
         plt.title(self.title)
         plt.xlabel(self.xlabel)
-        plt.ylabel(self.ylabel)
+        plt.ylabel("")     # plotext prints it at the bottom left, beside the x label: see render()
         for s in series:
             x, y = list(map(float, s["x"])), list(map(float, s["y"]))
             if not x:
@@ -49,3 +50,17 @@ class Plot(PlotextPlot):
             else:
                 plt.plot(x, y, **kw)
         self.refresh()
+
+    def render(self) -> Text:
+        """The plot with its y-axis label on a line of its own above the axis (plotext's own y label sits under
+        the x axis, where it reads as the x axis's label)."""
+        if not self.ylabel:
+            return super().render()
+        w, h = self.size.width, max(self.size.height - 1, 1)
+        self._plot.plotsize(w, h)
+        self._plot._set_size(w, h)    # as PlotextPlot.render does (textual-plotext issue 5)
+        self._plot.theme(self._get_plotext_theme_name(self.app.theme))
+        out = Text(f"↑ {self.ylabel}", style="bold", no_wrap=True, overflow="ellipsis")
+        out.append("\n")
+        out.append_text(Text.from_ansi(self._plot.build()))
+        return out
