@@ -126,14 +126,29 @@ def read_model_file(path) -> ModelExtension:
     for key in doc:
         if key not in ("model_extension", "effects"):
             raise InputError(src, key, "only [model_extension] and [[effects]]", "unknown field")
+    me = doc["model_extension"]
+    if not isinstance(me, dict):
+        raise InputError(src, "model_extension", "a table with format = 1", me)
+    for k in me:
+        if k not in ("format", "session", "conclusion"):
+            raise InputError(src, f"model_extension.{k}", "one of conclusion, format, session", "unknown field")
+    fmt = me.get("format")
+    if isinstance(fmt, bool) or fmt != 1:
+        raise InputError(src, "model_extension.format", "format = 1 (the only format this version reads)", fmt)
+    effects_doc = doc.get("effects", [])
+    if not isinstance(effects_doc, list):
+        raise InputError(src, "effects", "[[effects]] tables", effects_doc)
+    names = [e.get("name") if isinstance(e, dict) else None for e in effects_doc]
     effs = []
-    for j, e in enumerate(doc.get("effects", [])):
+    for j, e in enumerate(effects_doc):
         f = f"effects[{j}]"
         if not isinstance(e, dict) or "name" not in e:
             raise InputError(src, f + ".name", "an effect name from the catalogue", e)
         name = e["name"]
-        if name not in CATALOGUE:
+        if not isinstance(name, str) or name not in CATALOGUE:
             raise InputError(src, f + ".name", "one of " + ", ".join(CATALOGUE), name)
+        if names.index(name) != j:   # applied twice it would double the correction
+            raise InputError(src, f + ".name", f"each effect once (effects[{names.index(name)}] is {name} too)", name)
         allowed = {"name", "sentence", "parameters", "standard_errors", "option", "target", "factor", "mach_ref",
                    "elevation_center"}
         for k in e:
@@ -146,13 +161,20 @@ def read_model_file(path) -> ModelExtension:
             if e["target"] not in ("qe", "mv", "mass", "x_obs", "v_obs"):
                 raise InputError(src, f + ".target", "qe, mv, mass, x_obs or v_obs", e["target"])
             fac = e["factor"]
-            if isinstance(fac, bool) or not isinstance(fac, (int, float)) or not fac > 0:
+            if isinstance(fac, bool) or not isinstance(fac, (int, float)) or not fac > 0 or not math.isfinite(fac):
                 raise InputError(src, f + ".factor", "a positive number", fac)
+            factors = sorted({o.factor for o in _options(name)})
+            if factors and not any(math.isclose(fac, o, rel_tol=1e-6) for o in factors):
+                raise InputError(src, f + ".factor", "one of the unit-slip factors of " + name + ": "
+                                 + ", ".join(f"{o:.6g}" for o in factors), fac)
             effs.append(EffectValue(name, {}, e["target"], float(fac), sentence=str(e.get("sentence", ""))))
             continue
-        pars = e.get("parameters", {})
-        if not isinstance(pars, dict):
-            raise InputError(src, f + ".parameters", "an inline table of parameter = value", pars)
+        if "parameters" not in e:
+            raise InputError(src, f + ".parameters", "the fitted parameters, e.g. parameters = { cross = '2.9 m/s' }",
+                             None)
+        pars = e["parameters"]
+        if not isinstance(pars, dict) or not pars:
+            raise InputError(src, f + ".parameters", "an inline table of parameter = value (at least one)", pars)
         vals = {}
         known = {p.name: p for p in _all_params(name)}
         for k, v in pars.items():
@@ -162,17 +184,34 @@ def read_model_file(path) -> ModelExtension:
             if unit in KIND_OF_UNIT:
                 vals[k] = to_si(v, KIND_OF_UNIT[unit], field=f"{f}.parameters.{k}", source=src)
             else:
-                if isinstance(v, bool) or not isinstance(v, (int, float)):
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                     raise InputError(src, f"{f}.parameters.{k}", "a bare number", v)
                 vals[k] = float(v)
+            p = known[k]
+            if not p.lo <= vals[k] <= p.hi:   # the diagnosis never fits outside these bounds
+                du = p.display_unit or p.unit
+                lo, hi = p.lo / p.display_factor, p.hi / p.display_factor
+                raise InputError(src, f"{f}.parameters.{k}", f"a value between {lo:g} and {hi:g} {du} (the bounds of "
+                                 f"the {name} fit)".replace("  ", " "), v)
         extra = {}
         if "mach_ref" in e:
             extra["mach_ref"] = float(e["mach_ref"])
         if "elevation_center" in e:
             extra["elevation_center"] = to_si(e["elevation_center"], "angle", field=f + ".elevation_center", source=src)
         effs.append(EffectValue(name, vals, extra=extra, sentence=str(e.get("sentence", ""))))
-    me = doc["model_extension"]
-    return ModelExtension(effs, src, str(me.get("conclusion", "")) if isinstance(me, dict) else "")
+    return ModelExtension(effs, src, str(me.get("conclusion", "")))
+
+
+def _options(name):
+    from .effects import Context
+    e = CATALOGUE[name]
+    if not callable(getattr(e, "options", None)):
+        return []
+    try:
+        # every option any session could give (speeds measured, every angle unit)
+        return e.options(Context(False, True, True, True, True, False, 0.0, 3, 1.0, set(), False, 1.0, 1.0, 1.0))
+    except (TypeError, AttributeError, KeyError):
+        return []
 
 
 def _all_params(name):
