@@ -110,8 +110,8 @@ def test_missing_reference_file_names_it(tmp_path, monkeypatch):
 
 
 @pytest.mark.parametrize("content,what", [("", "an empty file"), ("ammo;0.465G7;65gr;3200ft/s\n", "no 'rifle;' line"),
-                                          (open(Path(validate.__file__).parent / "data" / "reference" / "reference_outputs"
-                                                / "gehtsoft_g7_nowind.txt").read().replace("3200.0", "x"),
+                                          ((Path(validate.__file__).parent / "data" / "reference" / "reference_outputs"
+                                            / "gehtsoft_g7_nowind.txt").read_text().replace("3200.0", "x"),
                                            "not numbers")])
 def test_damaged_reference_file_is_blamed_not_the_only_argument(tmp_path, monkeypatch, content, what):
     (tmp_path / "reference_outputs").mkdir()
@@ -163,7 +163,7 @@ def test_errors_are_not_hard_wrapped_off_a_terminal(tmp_path, command):
     missing = deep / "a_shot_file_that_does_not_exist.toml"
     env = dict(os.environ, CI="true", COLUMNS="80")
     p = subprocess.run([sys.executable, "-m", "reconstruct.cli", command, str(missing)], capture_output=True, text=True,
-                       env=env, timeout=120)
+                       env=env, timeout=120, check=False)
     assert p.returncode == 2, p.stderr
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1, p.stderr
