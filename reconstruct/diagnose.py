@@ -94,13 +94,16 @@ def make_context(session: Session, obs: Observations) -> Context:
 class Evaluator:
     """Predicts every observation for a list of configs ({effect name: parameter vector}) in one batch."""
 
-    def __init__(self, session: Session, obs: Observations | None = None, dt: float | None = None):
+    def __init__(self, session: Session, obs: Observations | None = None, dt: float | None = None,
+                 keep: np.ndarray | None = None):
         self.session = session
         self.obs = obs if obs is not None else session.observations
-        self.ctx = make_context(session, self.obs)
+        # ``keep``: the rows that define the flight (context, how far to integrate); excluded rows are still
+        # predicted (NaN where the path does not reach them), so every array stays aligned with the session's rows
+        o = self.obs if keep is None else self.obs.subset(keep)
+        self.ctx = make_context(session, o)
         self.S = len(session.shots)
         self.n_runs = 0
-        o = self.obs
         kind = o.anchor
         av = o.anchor_value()
         self._need_t = np.zeros(self.S)
@@ -697,31 +700,35 @@ def _gain_block(prob: Problem, raw_nom, raw_ext) -> dict:
 
 def diagnose(session: Session, *, effects: list[str] | None = None, threshold: float = DEFAULT_THRESHOLD,
              max_effects: int = 3, refine_top: int = 3, loso: bool = True, progress=None,
-             seed: int | None = None, _excluded: list | None = None, _step: dict | None = None) -> dict:
+             seed: int | None = None, _excluded: list | None = None, _keep: np.ndarray | None = None,
+             _step: dict | None = None) -> dict:
     """The full diagnosis of a session (see the module docstring). Returns the JSON-able result.
 
-    ``_excluded`` / ``_step`` are internal: the rows a first pass excluded (beyond the best model's path) and
-    its step check, when the search is redone without those rows."""
+    ``_excluded`` / ``_keep`` / ``_step`` are internal: the rows a first pass excluded (beyond the best model's
+    path), the mask of the rows kept, and its step check, when the search is redone without those rows."""
     say = progress or (lambda msg: None)
-    check_threshold(threshold)
+    if isinstance(threshold, float) and math.isnan(threshold):   # NaN would accept every candidate
+        check_threshold(threshold)
     if _step is None:
         ev, step = check_step(session, say)
     else:
         step = _step
-        ev = Evaluator(session, dt=step["integration_step_s"])
+        ev = Evaluator(session, dt=step["integration_step_s"], keep=_keep)
     ctx = ev.ctx
-    prob = Problem(ev)
+    prob = Problem(ev, _keep)
     cand_names, skipped = _applicable(ev, effects or session.candidate_effects)
     say(f"nominal run: {len(session.shots)} shots, {prob.n} measured values")
     P0 = ev.predict([{}])[0]
     r_nom = prob.norm(P0)
-    if np.isfinite(P0[:, 0]).any():
-        ctx.max_t = float(np.nanmax(np.where(np.isfinite(session.observations.values[:, 0]),
-                                             session.observations.values[:, 0], P0[:, 0])))
+    kept = np.ones(len(session.observations), bool) if _keep is None else _keep
+    if np.isfinite(P0[kept, 0]).any():
+        ctx.max_t = float(np.nanmax(np.where(np.isfinite(session.observations.values[kept, 0]),
+                                             session.observations.values[kept, 0], P0[kept, 0])))
     nominal = Fit(Spec((), {}), np.zeros(0), np.zeros(0), float(r_nom @ r_nom), prob.n, True, r_nom)
     obs = session.observations
-    pat = pattern(session, obs, P0)
-    rr, qq = obs.residual_index()
+    P0_kept = np.where(kept[:, None], P0, np.nan)      # the pattern of the rows the fit uses
+    pat = pattern(session, obs, P0_kept)
+    rr, qq = prob.rows, prob.qs
     raw_nom = obs.values[rr, qq] - P0[rr, qq]
     per_shot = {}
     for j, s in enumerate(session.shots):
@@ -807,7 +814,7 @@ def diagnose(session: Session, *, effects: list[str] | None = None, threshold: f
     final = current
     P_ext = ev.predict([final.spec.config(final.p, ctx)])[0] if selected else P0
     # rows the best model's path never reaches: named; while they are a few, excluded and the search redone
-    unplaced = _unplaced_rows(obs, P_ext)
+    unplaced = _unplaced_rows(obs, P_ext) & kept
     unplaced_info = []
     if unplaced.any():
         ev.predict([final.spec.config(final.p, ctx)])       # sets ev.last_stop for the best model
@@ -817,13 +824,13 @@ def diagnose(session: Session, *, effects: list[str] | None = None, threshold: f
         if _excluded is None and unplaced.sum() <= MAX_EXCLUDED_FRACTION * len(obs) and every_shot:
             for u in unplaced_info:
                 say(f"excluded: {u['text']}")
-            return diagnose(replace(session, observations=obs.subset(keep)), effects=effects, threshold=threshold,
-                            max_effects=max_effects, refine_top=refine_top, loso=loso, progress=progress,
-                            seed=seed, _excluded=unplaced_info, _step=step)
+            return diagnose(session, effects=effects, threshold=threshold, max_effects=max_effects,
+                            refine_top=refine_top, loso=loso, progress=progress, seed=seed,
+                            _excluded=unplaced_info, _keep=keep, _step=step)
     dof = max(prob.n - final.k, 1)
     result = {
         "session": {"title": session.title, "source": session.source, "shots": len(session.shots),
-                    "observations": len(obs), "values": prob.n,
+                    "observations": int(kept.sum()), "values": prob.n,
                     "model": "point-mass rocket proxy" if session.motor else "point mass",
                     "integration_step_s": ev.dt},
         "nominal": {"rms": rms_q, "rms_normalized": _rms(r_nom), "chi2": nominal.chi2, "n": prob.n,
@@ -858,7 +865,7 @@ def diagnose(session: Session, *, effects: list[str] | None = None, threshold: f
     say("gain: in-sample and leave-one-shot-out")
     gain = {"in_sample": _gain_block(prob, prob.raw(P0), prob.raw(P_ext))}
     if loso and selected and len(session.shots) >= 2:
-        gain["held_out"] = _loso(ev, final, prob.raw(P0))
+        gain["held_out"] = _loso(ev, final, prob.raw(P0), keep=_keep)
     elif selected:
         gain["held_out"] = {"note": "needs two or more shots"}
     else:
@@ -1017,7 +1024,7 @@ def _describe_unplaced(session: Session, ev: Evaluator, i: int) -> dict:
     return {**rid, "at": kind, "column": col, "value": value, "reason": label, "text": text}
 
 
-def _loso(ev: Evaluator, final: Fit, raw_nom, iterations: int = 3) -> dict:
+def _loso(ev: Evaluator, final: Fit, raw_nom, iterations: int = 3, keep: np.ndarray | None = None) -> dict:
     """Leave one shot out: refit the selected effects on the other shots, predict the shot left out.
 
     All folds are refitted together: each Gauss-Newton iteration (bounded, from the full fit) is one batch
@@ -1026,9 +1033,10 @@ def _loso(ev: Evaluator, final: Fit, raw_nom, iterations: int = 3) -> dict:
     o = ev.obs
     ctx = ev.ctx
     spec = final.spec
-    full = Problem(ev, shot_errors=False)
+    kept = np.ones(len(o), bool) if keep is None else keep
+    full = Problem(ev, keep, shot_errors=False)
     S = len(ev.session.shots)
-    folds = [Problem(ev, o.shot != j) for j in range(S)]
+    folds = [Problem(ev, kept & (o.shot != j)) for j in range(S)]
     lo, hi, _ = spec.bounds(ctx)
     ps = [final.p.copy() for _ in range(S)]
     k = len(final.p)

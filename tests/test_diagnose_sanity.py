@@ -139,8 +139,9 @@ def test_threshold_must_be_finite_and_positive(tmp_path, value):
     assert r.exit_code == 2, r.output
     assert "--threshold" in r.stderr and "finite positive" in r.stderr
     assert not (tmp_path / "r.md").exists()
-    with pytest.raises(InputError, match="--threshold"):
-        diagnose(load_session(EXAMPLE), threshold=float(value), effects=["crosswind"], loso=False)
+    if value == "nan":   # the API refuses NaN too (it would accept every candidate); the TUI's deliberate
+        with pytest.raises(InputError, match="--threshold"):   # "accept the best" (-1e300) stays possible
+            diagnose(load_session(EXAMPLE), threshold=math.nan, effects=["crosswind"], loso=False)
 
 
 # ------------------------------------------------------------------------------------- S3: absurd cells
@@ -152,7 +153,8 @@ def test_absurd_cell_is_refused_at_reading(tmp_path):
         load_session(path)
     assert str(tmp_path / "s.csv") in str(e.value) and "y_m (line 4)" in str(e.value)
     r = cli(path, "--json")
-    assert r.exit_code == 2 and "y_m (line 4)" in r.stderr and r.stdout == ""
+    assert r.exit_code == 2 and "y_m (line 4)" in r.stderr
+    assert r.stdout == "" or "selected" not in json.loads(r.stdout)      # at most the {"error": ...} object
     for bad in ({"y_m": math.inf}, {"v_mps": -5.0}, {"t_s": 2e4}, {"z_m": 3e5}):
         row = {"shot": "1", "t_s": 0.5, "y_m": 0.1, **bad}
         with pytest.raises(InputError, match=next(iter(bad))):
