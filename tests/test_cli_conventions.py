@@ -157,7 +157,7 @@ def test_without_json_a_failure_prints_nothing_on_stdout(tmp_path):
 
 # ---- errors are one line off a terminal -------------------------------------------------------------------------
 
-@pytest.mark.parametrize("command", ["simulate", "firing-table", "solve"])
+@pytest.mark.parametrize("command", ["simulate", "firing-table", "solve", "diagnose"])
 def test_errors_are_not_hard_wrapped_off_a_terminal(tmp_path, command):
     deep = tmp_path / ("a_rather_long_folder_name_" * 6) / ("another_long_folder_name_" * 6)
     missing = deep / "a_shot_file_that_does_not_exist.toml"
