@@ -82,7 +82,11 @@ def spec_from_table(t: dict | None, source, ff: dict | None = None) -> FiringTab
         v = t["elevations"]
         if not isinstance(v, list) or not v:
             raise InputError(source, "firing_table.elevations", "a list of angles such as ['5 deg', '10 deg']", v)
+        if len(v) > MAX_ROWS:
+            raise InputError(source, "firing_table.elevations", f"at most {MAX_ROWS} elevations (one row each)",
+                             f"a list of {len(v)}")
         el = np.array([to_si(x, "angle", field=f"firing_table.elevations[{j}]", source=source) for j, x in enumerate(v)])
+        _elevations_in_range(el, [f"firing_table.elevations[{j}]" for j in range(len(v))], v, source)
     else:
         for k in ("qe_from", "qe_to", "qe_step"):
             if k not in t:
@@ -92,6 +96,9 @@ def spec_from_table(t: dict | None, source, ff: dict | None = None) -> FiringTab
         s = to_si(t["qe_step"], "angle", field="firing_table.qe_step", source=source)
         if not s > 0:
             raise InputError(source, "firing_table.qe_step", "a positive angle step", t["qe_step"])
+        # the generating fields are named, never a generated elevation the user did not type
+        _elevations_in_range(np.array([a, b]), ["firing_table.qe_from", "firing_table.qe_to"],
+                             [t["qe_from"], t["qe_to"]], source)
         if b < a:
             raise InputError(source, "firing_table.qe_to", "an elevation not below qe_from", t["qe_to"])
         n = int(math.floor((b - a) / s + 1e-9)) + 1
@@ -104,7 +111,26 @@ def spec_from_table(t: dict | None, source, ff: dict | None = None) -> FiringTab
         raise InputError(source, "firing_table.elevations" if "elevations" in t else "firing_table.qe_from",
                          "elevations between 0 and 89 deg (exclusive)", f"{math.degrees(el[j]):g} deg")
     factors = polynomials_from_table(ff, source) if ff is not None else None
+    if factors is not None:
+        _factors_in_range(factors, el, source)
     return FiringTableSpec(np.asarray(el, float), factors)
+
+
+def _elevations_in_range(el, fields, typed, source) -> None:
+    for x, f, v in zip(el, fields, typed):
+        if not 0 < x < math.radians(89.0):
+            raise InputError(source, f, "an elevation between 0 and 89 deg (exclusive)", v)
+
+
+def _factors_in_range(factors, el, source) -> None:
+    """The thrust and drag fitting factors F_b, K at the table's elevations within their stated ranges
+    (reconstruct.limits). F_l is a signed lift correction (seed 000 fits values of -30 to 40) and is not bounded."""
+    from . import limits
+    f = factors.at(el)
+    for name, vals in (("F_b", f.thrust), ("K", f.drag)):
+        for j, x in enumerate(np.atleast_1d(vals)):
+            limits.check("form_factor", float(x), source=source, field=f"fitting_factors.{name}",
+                         typed=f"{float(x):g} at {math.degrees(el[j]):g} deg")
 
 
 def load_input(path):
@@ -120,10 +146,15 @@ def load_input(path):
     launch = doc.get("launch")
     if isinstance(launch, dict) and "quadrant_elevation" not in launch:   # the table gives the elevations
         doc["launch"] = {**launch, "quadrant_elevation": "0 deg"}
-    s = shotmod.shot_from_dict(doc, src, path.parent)
-    s.inputs = {src: "shot"}
-    if spec is None:  # no [firing_table]: a default set that fits the projectile, and the output says so
-        spec = default_spec(s, src, ff)
+    from . import limits
+    with limits.collecting() as warns:
+        s = shotmod.shot_from_dict(doc, src, path.parent, check_numerics=False)
+        s.inputs = {src: "shot"}
+        if spec is None:  # no [firing_table]: a default set that fits the projectile, and the output says so
+            spec = default_spec(s, src, ff)
+        # the numerics against the longest flight of the table (its highest elevation)
+        limits.check_shot_numerics(replace(s, launch=replace(s.launch, quadrant_elevation=float(np.max(spec.elevations)))))
+    s.warnings = warns
     return s, spec
 
 
