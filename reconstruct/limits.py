@@ -119,8 +119,8 @@ LIMITS: dict[str, Limit] = {
         "laws' validity here", offset=-273.15),
     "humidity": Limit("a relative humidity", "%", (0, 100), (0, 100), "a percentage of saturation"),
     "density": Limit(
-        "an air density", "kg/m^3", (0.3, 1.6), (0.0001, 10),
-        "1.225 at sea level, ~0.45 on Everest, ~1.5 in -40 degC air"),
+        "an air density", "kg/m^3", (0.3, 1.6), (0, 10),
+        "1.225 at sea level, ~0.45 on Everest, ~1.5 in -40 degC air; near 0 is a vacuum study (with a warning)"),
     "sound_speed": Limit(
         "a speed of sound", "m/s", (290, 360), (150, 500), "331 m/s at 0 degC, 355 m/s at 40 degC"),
     "altitude": Limit(
