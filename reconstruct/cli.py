@@ -69,7 +69,7 @@ def simulate(
     model: Optional[str] = typer.Option(None, "--model", help="point-mass | point-mass-2d | flat-fire | flat-fire-analytic | mpm | 6dof"),
     method: Optional[str] = typer.Option(None, "--method", help="rk4 | dopri5"),
     step: Optional[str] = typer.Option(None, "--step", help="output step, '50 m' or '0.1 s'"),
-    max_range: Optional[str] = typer.Option(None, "--max-range", help="stop at this range, e.g. '1000 m'"),
+    max_range: Optional[str] = typer.Option(None, "--max-range", help="compute to this range, e.g. '1000 m' (below muzzle height too when no muzzle_height is stated)"),
     crosswind: Optional[str] = typer.Option(None, "--crosswind", help="crosswind toward +z (right), e.g. '3 m/s'"),
     tailwind: Optional[str] = typer.Option(None, "--tailwind", help="tailwind (downrange), e.g. '2 m/s'"),
     json_out: bool = typer.Option(False, "--json", help="print one JSON object (summary, points) on stdout"),
