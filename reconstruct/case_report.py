@@ -152,7 +152,8 @@ def markdown(res: SolveResult, provenance: dict) -> str:
     L.append("## Method")
     L.append(f"Monte Carlo propagation of every stated uncertainty ({s['samples']['drawn']} samples, seed "
              f"{s['samples']['seed']}): the impact positions, the direction of travel (measured directly, or from the "
-             "width, length and axis of the hole's ellipse), the muzzle velocity"
+             "width, length and axis of the hole's ellipse), the muzzle velocity, the bullet's BC (where its "
+             "uncertainty bc_sigma is stated)"
              + (", the wind" if not case.wind.calm else "")
              + ", and the muzzle height, equally likely anywhere in the stated band. For each sample the bullet is "
              "traced backward in time from the first impact with the point-mass equations of motion; the muzzle is "
@@ -184,8 +185,11 @@ def markdown(res: SolveResult, provenance: dict) -> str:
     L.append("")
     L.append("## Inputs")
     for _, pr, prior in (getattr(case, "bullets", None) or [(None, case.projectile, None)]):
+        sig = getattr(pr, "bc_sigma", None)
         L.append(f"- projectile: {pr.name} ({pr.drag.label}), mass {1000 * pr.mass:.2f} g, diameter "
-                 f"{1000 * pr.diameter:.2f} mm" + (f"; prior probability {prior:.2f}" if prior is not None else ""))
+                 f"{1000 * pr.diameter:.2f} mm" + (f"; prior probability {prior:.2f}" if prior is not None else "")
+                 + (f"; BC relative standard uncertainty (bc_sigma) {100 * sig:.1f} %, sampled" if sig else
+                    "; BC taken as exact (no bc_sigma stated)"))
     L.append(f"- muzzle velocity {case.muzzle_velocity:.1f} m/s, standard uncertainty "
              f"{case.muzzle_velocity_sigma:.1f} m/s")
     c = case.constraints

@@ -258,8 +258,25 @@ def sample_evidence(case: Case, n: int, rng: np.random.Generator) -> dict:
     h = rng.uniform(lo, hi, n) if hi > lo else np.full(n, lo)
     wind = case.wind.sample_enu(rng, n) if not case.wind.calm else None
     az, pa = angles_from_direction(d)
+    # the BC is sampled like the muzzle velocity (bc_sigma of the bullet, see _drag_scale); its normal deviates come
+    # from a spawned stream so that every other draw of a seed stays what it was
+    bc_z = rng.spawn(1)[0].standard_normal(n)
     return {"P": pts[:, 0], "points": pts, "d": d, "az": az, "pa": pa, "mv": mv, "h": h, "wind": wind,
-            "logw": logw}
+            "logw": logw, "bc_z": bc_z}
+
+
+def _bc_sigma(projectile) -> float:
+    from .bullets import bc_sigma_of
+    return bc_sigma_of(projectile)
+
+
+def _drag_scale(projectile, S_) -> np.ndarray | None:
+    """Per-sample drag factor k ~ N(1, bc_sigma), |k - 1| <= 3.5 bc_sigma (drag is proportional to 1/BC, so k is
+    the sampled BC's nominal/actual ratio); None when the bullet states no BC uncertainty."""
+    sig = _bc_sigma(projectile)
+    if sig <= 0 or "bc_z" not in S_:
+        return None
+    return 1.0 + sig * np.clip(S_["bc_z"], -3.5, 3.5)  # |z| > 3.5: 1 sample in 2000
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -315,24 +332,27 @@ class _Table:
     """Backward paths on a grid (path angle x v_imp/mv x mv): distance back along the line, drop off it, time."""
 
     def __init__(self, projectile, atmosphere, theta, mv, lr_range, dt, max_range, progress=None, k=40,
-                 dtheta=math.radians(0.5), n_mv=7):
+                 dtheta=math.radians(0.5), n_mv=7, ds=None, n_ds=7):
         th_lo, th_hi = float(theta.min()), float(theta.max())
         pad = 1e-4
         n_th = int(np.clip(math.ceil((th_hi - th_lo) / dtheta) + 1, 2, 41))
         self.th = np.linspace(th_lo - pad, th_hi + pad, n_th)
         mv_lo, mv_hi = float(mv.min()), float(mv.max())
         self.mvs = np.array([mv_lo]) if mv_hi - mv_lo < 1e-9 else np.linspace(mv_lo, mv_hi, n_mv)
+        # drag-scale nodes (the sampled BC): one node when the BC is exact, else n_ds (local quadratic in between)
+        ds_lo, ds_hi = (1.0, 1.0) if ds is None else (float(ds.min()), float(ds.max()))
+        self.dss = np.array([ds_lo]) if ds_hi - ds_lo < 1e-9 else np.linspace(ds_lo, ds_hi, n_ds)
         # log(v_imp / mv) nodes; when the interval starts at 0, node 0 is the impact itself (no integration)
         self.lr = np.linspace(lr_range[0], lr_range[1], k)
         self.from_impact = lr_range[0] == 0.0
         first = 1 if self.from_impact else 0
-        TH, LR, MV = np.meshgrid(self.th, self.lr[first:], self.mvs, indexing="ij")
+        TH, LR, MV, DS = np.meshgrid(self.th, self.lr[first:], self.mvs, self.dss, indexing="ij")
         th, lr, m = TH.ravel(), LR.ravel(), MV.ravel()
         v = np.exp(lr) * m
         y0 = np.zeros((th.size, 6))
         y0[:, 3] = v * np.cos(th)
         y0[:, 4] = v * np.sin(th)
-        model = PointMass(projectile, atmosphere)
+        model = PointMass(projectile, atmosphere, drag_scale=DS.ravel() if self.dss.size > 1 else float(self.dss[0]))
         reach, top = max_range
         ev = [_muzzle_event(m), Event("far", lambda t, y, idx: -y[:, 0] - reach, terminal=True, direction=1),
               Event("high", lambda t, y, idx: y[:, 1] - top, terminal=True, direction=1)]
@@ -347,8 +367,8 @@ class _Table:
         x, y = yy[:, 0], yy[:, 1]
         s = -(x * np.cos(th) + y * np.sin(th))
         q = -x * np.sin(th) + y * np.cos(th)
-        shape = (n_th, k - first, self.mvs.size)
-        z = np.zeros((n_th, first, self.mvs.size))
+        shape = (n_th, k - first, self.mvs.size, self.dss.size)
+        z = np.zeros((n_th, first, self.mvs.size, self.dss.size))
         self.S = np.concatenate([z, s.reshape(shape)], axis=1)
         self.Q = np.concatenate([z, q.reshape(shape)], axis=1)
         self.T = np.concatenate([z, tt.reshape(shape)], axis=1)
@@ -356,27 +376,39 @@ class _Table:
         self.n_paths = th.size
         self.n_steps = sol.n_steps
 
-    def at(self, theta, mv):
-        """Interpolate S, Q, T (n, K) at the samples' path angles and muzzle velocities."""
+    def at(self, theta, mv, ds=None):
+        """Interpolate S, Q, T (n, K) at the samples' path angles, muzzle velocities and drag scales."""
         u = np.clip((theta - self.th[0]) / (self.th[1] - self.th[0]), 0, self.th.size - 1 - 1e-9)
         i = u.astype(int)
         f = (u - i)[:, None]
         A = self._A
-        M = self.mvs.size
-        if M == 1:
-            lo, hi = A[i, :, 0], A[i + 1, :, 0]
-        else:
-            # local quadratic (Lagrange) through the three nodes nearest each muzzle velocity: Cd(Mach) makes the
-            # dependence on mv far from polynomial over the whole span
-            dm = self.mvs[1] - self.mvs[0]
-            j = np.clip(np.rint((mv - self.mvs[0]) / dm).astype(int), 1, M - 2) if M > 3 else np.ones(theta.size, int)
-            x = ((mv - self.mvs[j]) / dm)[:, None, None]
-            w0, w1, w2 = 0.5 * x * (x - 1), 1 - x * x, 0.5 * x * (x + 1)
-            lo = w0 * A[i, :, j - 1] + w1 * A[i, :, j] + w2 * A[i, :, j + 1]
-            hi = w0 * A[i + 1, :, j - 1] + w1 * A[i + 1, :, j] + w2 * A[i + 1, :, j + 1]
+        # local quadratic (Lagrange) through the three nodes nearest each muzzle velocity (and drag scale): Cd(Mach)
+        # makes the dependence on mv far from polynomial over the whole span
+        jm, wm = _lagrange3(self.mvs, mv)
+        jd, wd = _lagrange3(self.dss, np.ones(theta.size) if ds is None else ds)
+        lo = hi = 0.0
+        for a in range(jm.shape[1]):
+            for b in range(jd.shape[1]):
+                w = (wm[:, a] * wd[:, b])[:, None, None]
+                lo = lo + w * A[i, :, jm[:, a], jd[:, b]]
+                hi = hi + w * A[i + 1, :, jm[:, a], jd[:, b]]
         r = lo + f[:, :, None] * (hi - lo)
         out = [r[:, :, 0], r[:, :, 1], r[:, :, 2]]
         return out
+
+
+def _lagrange3(nodes, x):
+    """Indices (n, m) and weights (n, m) of the local quadratic through the three equally spaced ``nodes`` nearest
+    each x (m = 3), or the single node (m = 1)."""
+    M = nodes.size
+    if M == 1:
+        return np.zeros((x.size, 1), int), np.ones((x.size, 1))
+    dm = nodes[1] - nodes[0]
+    j = np.clip(np.rint((x - nodes[0]) / dm).astype(int), 1, M - 2) if M > 3 else np.ones(x.size, int)
+    t = (x - nodes[j]) / dm
+    idx = np.stack([j - 1, j, j + 1], 1)
+    w = np.stack([0.5 * t * (t - 1), 1 - t * t, 0.5 * t * (t + 1)], 1)
+    return idx, w
 
 
 def _cubic_root(lr, F, j, lo_val):
@@ -417,7 +449,8 @@ def _root_function(case, S_, table, rows):
     """F (n, K) = muzzle height above ground - sampled muzzle height on the table's nodes, and E, N, U, T there."""
     g = case.constraints
     th, az, P, mv, h = S_["pa"][rows], S_["az"][rows], S_["P"][rows], S_["mv"][rows], S_["h"][rows]
-    Sx, Qx, Tx = table.at(th, mv)
+    ds = S_.get("ds")
+    Sx, Qx, Tx = table.at(th, mv, None if ds is None else ds[rows])
     ct, st = np.cos(th)[:, None], np.sin(th)[:, None]
     x = -Sx * ct - Qx * st
     y = -Sx * st + Qx * ct
@@ -481,7 +514,7 @@ def _refine_roots(case, S_, atm, rows, branch, lr, tpred, enu, dt, max_range, pr
             lo_ = 0.0
         sub = rows[m]
         table = _Table(case.projectile, atm, S_["pa"][sub], S_["mv"][sub], (lo_, hi_), dt, max_range,
-                       progress=progress, k=40)
+                       progress=progress, k=40, ds=None if S_.get("ds") is None else S_["ds"][sub])
         n_paths += table.n_paths
         F, E, N, U, T = _root_function(case, S_, table, sub)
         # the fine span of one branch can hold a neighbouring root of some samples (a neighbouring branch, or
@@ -514,7 +547,9 @@ def _integrate_roots(case, S_, model_args, rows, lr, tpred, dt, progress=None):
         W = S_["wind"][rows]
         fwd, right = _frames(az)
         wind_off = np.stack([np.einsum("ij,ij->i", W, fwd), W[:, 2], np.einsum("ij,ij->i", W, right)], 1)
-    model = PointMass(*model_args["pos"], wind_offset=wind_off, **model_args["kw"])
+    ds = S_.get("ds")
+    model = PointMass(*model_args["pos"], wind_offset=wind_off, **model_args["kw"],
+                      **({} if ds is None else {"drag_scale": ds[rows]}))
     t_end = 1.1 * tpred - 8 * dt - 0.002
     sol = integrate(model, 0.0, y0, t_end, method="rk4", dt=dt, events=[_muzzle_event(mv)], progress=progress)
     hit = sol.events["muzzle"]
@@ -571,10 +606,11 @@ def _bullet_paths(case, S_, rng, dt, atm, reach, rho_lo, prog):
     n = S_["P"].shape[0]
     cons = case.constraints
     items = case.path_items()
+    S_ = dict(S_, ds=_drag_scale(case.projectile, S_))
     # 1. predictor table (coarse, over every impact speed considered)
     table = _Table(case.projectile, atm, S_["pa"], S_["mv"], (0.0, math.log(rho_lo)), min(2 * dt, 0.008),
                    reach, progress=lambda f: prog("predictor table", f), k=40,
-                   dtheta=math.radians(1.0), n_mv=3)
+                   dtheta=math.radians(1.0), n_mv=3, ds=S_["ds"], n_ds=3)
     # 2. roots, dropped early where the predicted muzzle is clearly outside the region limits, then refined
     prog("finding impact speeds", 0.0)
     rows, branch, lr, tpred, enu = _find_roots(case, S_, table,
@@ -644,6 +680,7 @@ def _bullet_paths(case, S_, rng, dt, atm, reach, rho_lo, prog):
                "impact_e_m": P[:, 0], "impact_n_m": P[:, 1], "impact_u_m": P[:, 2],
                "impact_azimuth_deg": np.degrees(S_["az"][rows]), "impact_path_angle_deg": np.degrees(S_["pa"][rows]),
                "in_band": in_band, "in_region": in_reg, "logw": logw}
+        sol["drag_scale"] = np.ones(rows.size) if S_["ds"] is None else S_["ds"][rows]
         if S_["wind"] is not None:
             for k, c in enumerate(("wind_e_mps", "wind_n_mps", "wind_u_mps")):
                 sol[c] = S_["wind"][rows, k]
@@ -782,7 +819,8 @@ def _solve(case: Case, samples: int | None = None, seed: int | None = None, *, d
     status = "contradiction" if reasons else "ok"
     summary = {"status": status, "case": {"id": case.id, "title": case.title, "file": case.source},
                "projectile": {"name": case.projectile.name, "id": case.projectile.id, "drag": case.projectile.drag.label,
-                              "mass_kg": case.projectile.mass, "diameter_m": case.projectile.diameter},
+                              "mass_kg": case.projectile.mass, "diameter_m": case.projectile.diameter,
+                              "bc_sigma": _bc_sigma(case.projectile)},
                "path_consistency": consistency, "contradiction": {"reasons": reasons} if reasons else None}
     best = None
     if status == "ok":
@@ -840,7 +878,8 @@ def _trace(res: SolveResult, sel, projectile, n_points=None) -> list[dict]:
         wind_off = np.stack([np.einsum("ij,ij->i", W, fwd), W[:, 2], np.einsum("ij,ij->i", W, right)], 1)
     case = res.case
     model = PointMass(projectile, res.atmosphere, None, latitude=case.latitude,
-                      azimuth=float(np.median(az)), wind_offset=wind_off)
+                      azimuth=float(np.median(az)), wind_offset=wind_off,
+                      **({"drag_scale": sol["drag_scale"][sel]} if "drag_scale" in sol else {}))
     tof = sol["time_of_flight_s"][sel]
     dt = res.numerics.get("dt_s", 0.002)
     out_sol = integrate(model, 0.0, y0, -(1.1 * tof + 5 * dt), method="rk4", dt=dt, events=[_muzzle_event(mv)],
@@ -1061,6 +1100,12 @@ def assumptions(case: Case) -> list[str]:
                  "bullet is one of " + ", ".join(f"{b[0]} (prior {b[2]:.2f})" for b in bl) + ", drawn per sample "
                  "with those prior weights; no other bullet is considered")
         a[0] = a[0].replace(f"({case.projectile.drag.label})", "(" + "; ".join(b[1].drag.label for b in bl) + ")")
+    from .bullets import bc_sigma_of
+    for _, pr, _w in (bl or [(None, case.projectile, None)]):
+        sig = bc_sigma_of(pr)
+        a.append(f"the drag of {pr.id or pr.name} is scaled per sample by a factor normal about 1 with standard deviation "
+                 f"{100 * sig:.1f} % (bc_sigma, the BC's relative uncertainty; drag scales as 1/BC)" if sig > 0 else
+                 f"the BC of {pr.id or pr.name} is taken as exact (no bc_sigma stated)")
     if len(case.path_items()) > 1:
         a.append("the items of one path lie on a straight line (the curvature of the path between them and any "
                  "deflection by the first are neglected) and are listed in the order the bullet struck them; the "

@@ -370,7 +370,13 @@ def two_bullet_doc(truth_id, weights=None, with_speed=True, mv=300.0, seed=0):
 @pytest.mark.parametrize("truth_id", [SLUG, ACP])
 def test_impact_speed_favours_the_right_bullet(truth_id):
     doc, S, v_imp = two_bullet_doc(truth_id)
-    res = solve(case_from_dict(doc, "sim"), 4000, seed=3)
+    # the BCs taken as exact: this test is about the two drag curves; sampling each BC with its bc_sigma (issue 9
+    # item 6) is tested in tests/test_bullets_db.py
+    from dataclasses import replace
+    case = case_from_dict(doc, "sim")
+    case.bullets = [(b, replace(p, bc_sigma=None), w) for b, p, w in case.bullets]
+    case.projectile = case.bullets[0][1]
+    res = solve(case, 4000, seed=3)
     assert res.status == "ok"
     post = {b["id"]: b for b in res.summary["bullets"]}
     assert set(post) == {SLUG, ACP}
