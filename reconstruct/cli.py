@@ -157,8 +157,9 @@ def simulate(
                 cross=winds["--crosswind"] if crosswind else getattr(w, "cross", 0.0)))
         with limits.collecting(s.warnings):   # the numerics against the flight, flags applied, before any work
             limits.check_shot_numerics(s)
-        shot_src = str(shot_file) if shot_file is not None else src
+        shot_src = str(shot_file) if shot_file is not None and not model else src
         solver_field = "--model" if model else "model.solver"
+        where = f" (in {shot_file})" if shot_file is not None and model else ""
         if model_file is not None:
             if s.model.solver != "point-mass":
                 raise InputError("command line", "--model-file", "the point-mass solver (an extended model is a point-mass model)",
@@ -173,9 +174,9 @@ def simulate(
                 if exc.field != "aero":
                     raise
                 raise InputError(shot_src, solver_field, f"a solver this projectile can fly: {s.model.solver} needs "
-                                 f"{exc.expected}, which {s.projectile.name!r} has not", s.model.solver) from None
+                                 f"{exc.expected}, which {s.projectile.name!r}{where} has not", s.model.solver) from None
             except ValueError as exc:   # a solver that cannot take this shot (flat-fire-analytic: a constant Cd)
-                raise InputError(shot_src, solver_field, f"a solver that can take this shot ({exc})",
+                raise InputError(shot_src, solver_field, f"a solver that can take this shot{where} ({exc})",
                                  s.model.solver) from None
     except InputError as exc:
         _fail(exc, json_out=json_out)

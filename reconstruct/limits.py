@@ -416,7 +416,7 @@ def check_shot_numerics(shot, *, names: dict | None = None, warnings: list | Non
     that the default step count must still fit the machine.
     """
     names = dict(getattr(shot.model, "given", {}) or {}, **(names or {}))
-    src = shot.source or "input"
+    file_src = shot.source or "input"
     m = shot.model
     if m.solver in ("rocket-6dof",):   # a motor: the drag-only estimate does not apply
         return None
@@ -432,34 +432,34 @@ def check_shot_numerics(shot, *, names: dict | None = None, warnings: list | Non
     per_step = SECONDS_PER_STEP["compiled" if compiled else "python"]
     if "dt" in names:
         f, typed = names["dt"]
-        check_dt(m.dt, flight, source=names.get("_source", src), field=f, typed=typed,
+        check_dt(m.dt, flight, source=_src(f, file_src), field=f, typed=typed,
                  per_step_s=per_step if uses_dt else SECONDS_PER_STEP["python"])
     if "max_step" in names and m.method == "dopri5":
         f, typed = names["max_step"]
-        check_step_count(steps=flight.time_s / m.max_step, source=src, field=f, typed=typed,
+        check_step_count(steps=flight.time_s / m.max_step, source=_src(f, file_src), field=f, typed=typed,
                          sensible="a largest step that keeps the run within memory and a minute",
                          per_step_s=SECONDS_PER_STEP["python"])
     if m.step_range and "step" in names:
         f, typed = names["step"]
         rows = flight.range_m / m.step_range + 1
-        check_output_rows(rows, source=src, field=f, typed=typed, warnings=warnings,
+        check_output_rows(rows, source=_src(f, file_src), field=f, typed=typed, warnings=warnings,
                           sensible=f"an output step giving at most {LIMITS['output_rows'].possible[1]:g} rows over "
                                    f"the estimated {flight.range_m:.4g} m of the flight")
         if m.step_range > 2 * flight.range_m:
-            warn(f"{src}: field '{f}': {typed} is longer than the whole flight (~{flight.range_m:.3g} m): "
+            warn(f"{_src(f, file_src)}: field '{f}': {typed} is longer than the whole flight (~{flight.range_m:.3g} m): "
                  "only the start and the end are output", warnings)
     if m.step_time and "step" in names:
         f, typed = names["step"]
         rows = flight.time_s / m.step_time + 1
-        check_output_rows(rows, source=src, field=f, typed=typed, warnings=warnings,
+        check_output_rows(rows, source=_src(f, file_src), field=f, typed=typed, warnings=warnings,
                           sensible=f"an output step giving at most {LIMITS['output_rows'].possible[1]:g} rows over "
                                    f"the estimated {flight.time_s:.3g} s of the flight")
         if m.step_time > 2 * flight.time_s:
-            warn(f"{src}: field '{f}': {typed} is longer than the whole flight (~{flight.time_s:.3g} s): "
+            warn(f"{_src(f, file_src)}: field '{f}': {typed} is longer than the whole flight (~{flight.time_s:.3g} s): "
                  "only the start and the end are output", warnings)
     if uses_dt and "dt" not in names and not m.step_range and not m.step_time and not m.ranges:
         # every integrator step becomes an output row
-        check_output_rows(flight.time_s / m.dt, source=src, field=names.get("max_time", ("model.max_time",))[0],
+        check_output_rows(flight.time_s / m.dt, source=file_src, field=names.get("max_time", ("model.max_time",))[0],
                           typed=names.get("max_time", (None, f"{m.max_time:g} s"))[1], warnings=warnings,
                           sensible="a run short enough to print every integrator step (or give [model] step)")
     return flight
@@ -482,3 +482,8 @@ def number(value, *, source, field, what: str = "a bare number") -> float:
     if not math.isfinite(x):
         raise InputError(source, field, "a finite number", value)
     return x
+
+
+def _src(field: str, file_source: str) -> str:
+    """A flag (--step) comes from the command line, a field from the file."""
+    return "command line" if field.startswith("--") else file_source

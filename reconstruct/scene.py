@@ -536,6 +536,8 @@ def parse_evidence(t: dict, index: int, source) -> Evidence:
         if "impact_speed" not in t or "impact_speed_sigma" not in t:
             raise InputError(source, f"{prefix}.impact_speed", "both impact_speed and impact_speed_sigma", None)
         ev.impact_speed = _q(t, "impact_speed", "velocity", prefix, source, positive=True)
+        limits.check("impact_speed", ev.impact_speed, source=source, field=f"{prefix}.impact_speed",
+                     typed=t["impact_speed"])
         ev.impact_speed_sigma = _q(t, "impact_speed_sigma", "velocity", prefix, source, positive=True)
     return ev
 
@@ -565,6 +567,8 @@ def parse_constraints(t: dict | None, source, base_dir: Path | None = None) -> C
                          "e.g. '0 m'", None)
     else:
         c.ground_height = _q(t, "ground_height", "length", prefix, source)
+        limits.check("scene_height", c.ground_height, source=source, field="constraints.ground_height",
+                     typed=t["ground_height"])
     if "ground_slope" in t:
         gs = t["ground_slope"]
         if not isinstance(gs, list) or len(gs) != 2:
