@@ -17,11 +17,10 @@ from __future__ import annotations
 
 import json
 import os
-from pathlib import Path
 
 import numpy as np
 
-from .recording import atomic_recording
+from .recording import recording_for
 
 os.environ.setdefault("RERUN_TELEMETRY_ENABLED", "false")
 
@@ -36,10 +35,10 @@ def _colors(w):
 
 
 def write_case_recording(path, res, report_text: str | None = None, provenance: dict | None = None,
-                         n_candidates: int = 200, n_cloud: int = 5000, seed: int = 0) -> None:
+                         n_candidates: int = 200, n_cloud: int = 5000, seed: int = 0, *, atomic: bool = True) -> None:
     from .inverse import ellipse_outline, trace
 
-    with atomic_recording(path) as (rr, rec):
+    with recording_for(path, atomic) as (rr, rec):
         rec.log("scene", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         case = res.case
         sh = res.summary.get("shooter")

@@ -13,18 +13,17 @@ from __future__ import annotations
 
 import json
 import os
-from pathlib import Path
 
 import numpy as np
 
 os.environ.setdefault("RERUN_TELEMETRY_ENABLED", "false")
 
 from .observations import COLUMN_OF, QUANTITIES
-from .recording import atomic_recording
+from .recording import recording_for
 
 
-def write_diagnosis(path, result: dict, report_text: str | None = None) -> None:
-    with atomic_recording(path) as (rr, rec):
+def write_diagnosis(path, result: dict, report_text: str | None = None, *, atomic: bool = True) -> None:
+    with recording_for(path, atomic) as (rr, rec):
         ev = result["_evaluator"]
         P0, P1 = result["_pred"]
         obs = ev.obs
