@@ -14,7 +14,6 @@ from rich.table import Table
 
 from . import __version__, cli_common
 from .errors import InputError
-from .report import check_output_path
 
 # Plain (click) help: option texts print literally ([solver] stays [solver]) and flags carry no <bool> placeholder.
 CONTEXT = {"help_option_names": ["-h", "--help"]}
@@ -83,9 +82,9 @@ def simulate(
     from . import limits, report, shot as shotmod
     from .simulate import flat_fire_departure, simulate as run
 
+    from .outputs import OutputSet
+    outs = OutputSet("simulate")   # from here on every file read counts as an input no output may replace
     try:
-        check_output_path(csv_out, "--csv")
-        check_output_path(rrd_out, "--rrd")
         src = "command line"
         flag_warnings: list = []
         with limits.collecting(flag_warnings):
@@ -160,6 +159,13 @@ def simulate(
         shot_src = str(shot_file) if shot_file is not None and not model else src
         solver_field = "--model" if model else "model.solver"
         where = f" (in {shot_file})" if shot_file is not None and model else ""
+        # inputs are loaded: the outputs are checked now, before any work
+        outs.add_inputs(s.inputs)
+        outs.add_inputs({str(model_file): "model file"} if model_file is not None else None)
+        if json_out:
+            outs.claim_stdout("--json")
+        outs.add("--csv", csv_out, text=True)
+        outs.add("--rrd", rrd_out)
         if model_file is not None:
             if s.model.solver != "point-mass":
                 raise InputError("command line", "--model-file", "the point-mass solver (an extended model is a point-mass model)",
@@ -179,8 +185,10 @@ def simulate(
                 raise InputError(shot_src, solver_field, f"a solver that can take this shot{where} ({exc})",
                                  s.model.solver) from None
     except InputError as exc:
+        outs.abort()
         _fail(exc, json_out=json_out)
     except ValueError as exc:
+        outs.abort()
         _fail(exc, json_out=json_out)
 
     for w in s.warnings:
@@ -215,19 +223,28 @@ def simulate(
         "solver": s.model.solver, "method": s.model.method, "dt_s": s.model.dt, "rtol": s.model.rtol,
         "max_step_s": s.model.max_step})
 
-    if csv_out is not None:
-        buf = io.StringIO()
-        cols = ["t_s", "x_m", "y_m", "z_m", "v_mps", "mach"]
-        w = csv.DictWriter(buf, fieldnames=cols, extrasaction="ignore")
-        w.writeheader()
-        for p in result["points"]:
-            w.writerow({k: f"{p[k]:.6f}" for k in cols})
-        report.atomic_write_text(csv_out, buf.getvalue())
-    if rrd_out is not None:
-        from .recording import write_trajectories
-        write_trajectories(rrd_out, {s.model.solver.replace("-", "_"): tr}, provenance=result["provenance"])
+    with outs:   # all outputs or none (outputs.py)
+        try:
+            if csv_out is not None:
+                buf = io.StringIO()
+                cols = ["t_s", "x_m", "y_m", "z_m", "v_mps", "mach"]
+                w = csv.DictWriter(buf, fieldnames=cols, extrasaction="ignore")
+                w.writeheader()
+                for p in result["points"]:
+                    w.writerow({k: f"{p[k]:.6f}" for k in cols})
+                outs.write_text("--csv", buf.getvalue())
+            if rrd_out is not None:
+                from .recording import write_trajectories
+                outs.write_with("--rrd", lambda tmp: write_trajectories(
+                    tmp, {s.model.solver.replace("-", "_"): tr}, provenance=result["provenance"], atomic=False),
+                                isolated=True)   # rerun's writer can block on a full disk: a child, time-limited
+            outs.commit()
+        except InputError as exc:
+            _fail(exc, json_out=json_out)
     if json_out:
         print(report.dumps(result))
+        return
+    if outs.uses_stdout:   # `--csv -`: stdout holds the CSV alone
         return
     _print_simulation(s, tr, result)
 
@@ -311,6 +328,13 @@ def _on_sigterm(signum, frame):
     raise Terminated()
 
 
+def _written() -> str:
+    """What an interrupt leaves: an OutputSet removes its temporaries, so either nothing or a complete set."""
+    from .outputs import committed
+    done = committed()
+    return "nothing written" if not done else "after all outputs were written (" + ", ".join(done) + ")"
+
+
 def main(argv: list[str] | None = None) -> int:
     """The console entry point: no traceback ever reaches the user (exit 70 names a bug, --debug shows it)."""
     import os
@@ -340,10 +364,10 @@ def main(argv: list[str] | None = None) -> int:
             cli_common.print_json_error(exc, "usage", exc.exit_code)
         return exc.exit_code
     except (KeyboardInterrupt, typer.Abort):
-        cli_common.say_error("interrupted, nothing written")
+        cli_common.say_error(f"interrupted, {_written()}")
         return cli_common.EXIT_SIGINT
     except Terminated:
-        cli_common.say_error("terminated, nothing written")
+        cli_common.say_error(f"terminated, {_written()}")
         return cli_common.EXIT_SIGTERM
     except InputError as exc:  # a command that let one through: still bad input, not a bug
         cli_common.say_error(str(exc))

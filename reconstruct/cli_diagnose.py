@@ -13,7 +13,6 @@ from typing import Optional
 import typer
 
 from .errors import InputError
-from .report import check_output_path
 
 
 def _err(msg: str):
@@ -30,29 +29,41 @@ def run_diagnose(session_file: Path, *, json_out=False, rrd=None, report=None, m
     from .observations import load_session
     from .diagnose import check_threshold
 
+    from .outputs import OutputSet
+
     check_threshold(threshold)      # nan, inf, 0, -1: refused before anything runs
-    for p, f in ((rrd, "--rrd"), (report, "--report"), (model_file_out, "--model-file-out")):
-        check_output_path(p, f)
-    ses = load_session(session_file)
-    eff = [e.strip() for e in effects.split(",")] if effects else None
-    if eff:
-        from .effects import CATALOGUE
-        for e in eff:
-            if e not in CATALOGUE:
-                raise InputError("command line", "--effects", "effect names from " + ", ".join(CATALOGUE), e)
-    say = (lambda m: None) if quiet else (lambda m: _err(m))
-    res = diagnose(ses, effects=eff, threshold=threshold, loso=not no_loso, progress=say)
-    res["provenance"] = rep.provenance(list(ses.inputs), seed=None, command=command, settings={
-        "model": res["session"]["model"], "integrator": "rk4", "dt_s": res["session"]["integration_step_s"],
-        "threshold_delta_bic": threshold, "effects": eff or "all", "leave_one_shot_out": not no_loso})
-    text = markdown(res)
-    if report is not None:
-        rep.atomic_write_text(report, text)
-    if model_file_out is not None:
-        rep.atomic_write_text(model_file_out, model_dumps(res))
-    if rrd is not None:
-        from .recording_diagnose import write_diagnosis
-        write_diagnosis(rrd, res, text)
+    # all or nothing (outputs.py); from here on every file read counts as an input no output may replace
+    with OutputSet("diagnose") as outs:
+        ses = load_session(session_file)
+        eff = [e.strip() for e in effects.split(",")] if effects else None
+        if eff:
+            from .effects import CATALOGUE
+            for e in eff:
+                if e not in CATALOGUE:
+                    raise InputError("command line", "--effects", "effect names from " + ", ".join(CATALOGUE), e)
+        # the session and its observations are loaded: the outputs are checked now, before any work
+        outs.add_inputs(ses.inputs)
+        if json_out:
+            outs.claim_stdout("--json")
+        outs.add("--report", report, text=True)
+        outs.add("--rrd", rrd)
+        outs.add("--model-file-out", model_file_out, text=True)
+        say = (lambda m: None) if quiet else (lambda m: _err(m))
+        res = diagnose(ses, effects=eff, threshold=threshold, loso=not no_loso, progress=say)
+        res["provenance"] = rep.provenance(list(ses.inputs), seed=None, command=command, settings={
+            "model": res["session"]["model"], "integrator": "rk4", "dt_s": res["session"]["integration_step_s"],
+            "threshold_delta_bic": threshold, "effects": eff or "all", "leave_one_shot_out": not no_loso})
+        text = markdown(res)
+        if report is not None:
+            outs.write_text("--report", text)
+        if model_file_out is not None:
+            outs.write_text("--model-file-out", model_dumps(res))
+        if rrd is not None:
+            from .recording_diagnose import write_diagnosis
+            outs.write_with("--rrd", lambda tmp: write_diagnosis(tmp, res, text, atomic=False),
+                            isolated=True)   # rerun's writer can block on a full disk: a child, time-limited
+        outs.commit()
+        res["_stdout_taken"] = outs.uses_stdout   # `--report -`: the command prints nothing else on stdout
     return res
 
 
@@ -84,4 +95,5 @@ def register(app: typer.Typer) -> None:
         if json_out:
             print(rep.dumps(to_json(res)))
             return
-        print(markdown(res))
+        if not res.get("_stdout_taken"):
+            print(markdown(res))

@@ -30,16 +30,21 @@ def firing_table(
     """Firing table: range, time of flight, drift, apex, angle of fall, remaining velocity and unit corrections
     for a range of quadrant elevations."""
     from . import firing_table as ftmod, report
+    from .outputs import OutputSet
 
+    outs = OutputSet("firing-table")   # from here on every file read counts as an input no output may replace
     try:
-        if csv_out is not None and (csv_out.is_dir() or not csv_out.parent.exists()):
-            raise InputError("command line", "--csv", "a file path in an existing folder", str(csv_out))
         shot, spec = ftmod.load_input(shot_file)
         ext_notes = []
         if model_file is not None:
             from .model_file import apply_to_shot, read_model_file
             shot, ext_notes = apply_to_shot(shot, read_model_file(model_file))
             shot.inputs = dict(shot.inputs, **{str(model_file): "model file"})
+        # inputs are loaded: the output is checked now, before any work
+        outs.add_inputs(shot.inputs)
+        if json_out:
+            outs.claim_stdout("--json")
+        outs.add("--csv", csv_out, text=True)
         n = spec.elevations.size
         if n >= 8 and err.is_terminal:
             from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
@@ -50,8 +55,10 @@ def firing_table(
         else:
             table = ftmod.compute(shot, spec)
     except InputError as exc:
+        outs.abort()
         _fail(exc, json_out)
     except ValueError as exc:
+        outs.abort()
         _fail(exc, json_out)
     table["notes"] = list(table.get("notes", [])) + ext_notes
     table["projectile"] = {"name": shot.projectile.name, "id": shot.projectile.id}
@@ -62,10 +69,17 @@ def firing_table(
         table["fitting_factors"] = spec.factors.to_json()
     table["provenance"] = report.provenance(list(shot.inputs), settings={
         "solver": table["solver"], "method": shot.model.method, "dt_s": shot.model.dt, "rtol": shot.model.rtol})
-    if csv_out is not None:
-        report.atomic_write_text(csv_out, ftmod.to_csv(table))
+    with outs:   # all or nothing (outputs.py)
+        try:
+            if csv_out is not None:
+                outs.write_text("--csv", ftmod.to_csv(table))
+            outs.commit()
+        except InputError as exc:
+            _fail(exc, json_out)
     if json_out:
         print(report.dumps(table))
+        return
+    if outs.uses_stdout:   # `--csv -`: stdout holds the CSV alone
         return
     elements = [("QE deg", "qe_deg", ".2f"), ("range m", "range_m", ".1f"), ("TOF s", "tof_s", ".2f"),
                 ("drift m", "drift_m", ".2f"), ("apex m", "apex_m", ".1f"), ("fall deg", "angle_of_fall_deg", ".2f"),

@@ -18,7 +18,6 @@ from rich.console import Console
 from rich.table import Table
 
 from .errors import InputError
-from .report import check_output_path
 
 MODELS = ("point-mass", "mpm", "6dof")
 CSV_COLUMNS = ["e_m", "n_m", "u_m", "weight", "branch", "sample", "range_m", "muzzle_height_m",
@@ -50,9 +49,9 @@ def run_solve(case_file: Path, *, samples=None, seed=None, model="point-mass", r
 
     out = console_out or Console()
     err = console_err or cli_common.err   # one line per error off a terminal, not wrapped at 80 columns
+    from .outputs import OutputSet
+    outs = OutputSet("solve")   # from here on every file read counts as an input no output may replace
     try:
-        for p, flag in ((rrd, "--rrd"), (report_md, "--report"), (samples_out, "--samples-out")):
-            check_output_path(p, flag)
         if model not in MODELS:
             raise InputError("command line", "--model", "one of " + ", ".join(MODELS) +
                              " (mpm / 6dof: point-mass solve, then refinement of the final candidates)", model)
@@ -74,7 +73,16 @@ def run_solve(case_file: Path, *, samples=None, seed=None, model="point-mass", r
         if model != "point-mass":
             from .inverse import refinement_inputs
             refinement_inputs(case, model)
+        # the outputs are checked once the inputs are known, before any work
+        outs.add_inputs({str(case_file): "case file", **({str(model_file): "model file"} if model_file else {})})
+        outs.add_inputs(case.inputs, "case input (bullet, terrain, profile or drag file)")
+        if json_out:
+            outs.claim_stdout("--json")
+        outs.add("--report", report_md, text=True)
+        outs.add("--rrd", rrd)
+        outs.add("--samples-out", samples_out, text=True)
     except InputError as exc:
+        outs.abort()
         from rich.markup import escape
         err.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False)  # [solver] printed literally
         if json_out:
@@ -82,36 +90,47 @@ def run_solve(case_file: Path, *, samples=None, seed=None, model="point-mass", r
         return cli_common.EXIT_INPUT
 
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-    with Progress(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(), console=err,
-                  transient=True, disable=not err.is_terminal) as bar:
+    with outs, Progress(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(), console=err,
+                        transient=True, disable=not err.is_terminal) as bar:
         task = bar.add_task("solving", total=1.0)
 
         def progress(stage, frac):
             bar.update(task, description=stage, completed=frac)
 
         res = solve(case, samples, seed, progress=progress, model=model, refine_candidates=refine_candidates)
+        bar.stop()
 
-    prov = report.provenance(case.inputs, seed=res.summary["samples"]["seed"], command=command, settings={
-        "model": model, "method": res.numerics.get("method"), "dt_s": res.numerics.get("dt_s"),
-        "samples": res.summary["samples"]["drawn"],
-        **({"refinement": {k: res.summary["refinement"].get(k) for k in ("model", "draws", "iterations", "dt_s")}}
-           if "refinement" in res.summary else {})})
-    result = dict(res.summary)
-    if model_file is not None:
-        result["model_file"] = {"path": str(model_file), "notes": ext_notes}
-    result["provenance"] = prov
-    md = markdown(res, prov)
-    # everything is built in memory; files are written only now, each atomically
-    if report_md is not None:
-        report.atomic_write_text(report_md, md)
-    if samples_out is not None:
-        report.atomic_write_text(samples_out, samples_csv(res))
-    if rrd is not None:
-        from .recording_case import write_case_recording
-        write_case_recording(rrd, res, md, prov, seed=res.summary["samples"]["seed"])
+        prov = report.provenance(case.inputs, seed=res.summary["samples"]["seed"], command=command, settings={
+            "model": model, "method": res.numerics.get("method"), "dt_s": res.numerics.get("dt_s"),
+            "samples": res.summary["samples"]["drawn"],
+            **({"refinement": {k: res.summary["refinement"].get(k) for k in ("model", "draws", "iterations", "dt_s")}}
+               if "refinement" in res.summary else {})})
+        result = dict(res.summary)
+        if model_file is not None:
+            result["model_file"] = {"path": str(model_file), "notes": ext_notes}
+        result["provenance"] = prov
+        md = markdown(res, prov)
+        # everything is built in memory; the outputs are written now, all or nothing
+        try:
+            if "--report" in outs:
+                outs.write_text("--report", md)
+            if "--samples-out" in outs:
+                outs.write_text("--samples-out", samples_csv(res))
+            if "--rrd" in outs:
+                from .recording_case import write_case_recording
+                outs.write_with("--rrd", lambda tmp: write_case_recording(tmp, res, md, prov, seed=res.summary["samples"]["seed"],
+                                                                          atomic=False),
+                                isolated=True)   # rerun's writer can block on a full disk: a child, time-limited
+            outs.commit()
+        except InputError as exc:
+            from rich.markup import escape
+            err.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False)
+            if json_out:
+                cli_common.print_json_error(exc)
+            return cli_common.EXIT_INPUT
     if json_out:
         print(report.dumps(result))
-    else:
+    elif not outs.uses_stdout:   # `--report -`: stdout holds the report alone
         _print(out, res)
     return 3 if res.status == "contradiction" else 0
 

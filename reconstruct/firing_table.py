@@ -149,7 +149,7 @@ def load_input(path):
     from . import limits
     with limits.collecting() as warns:
         s = shotmod.shot_from_dict(doc, src, path.parent, check_numerics=False)
-        s.inputs = {src: "shot"}
+        s.inputs = {src: "shot", **shotmod.referenced_files(doc, path)}
         if spec is None:  # no [firing_table]: a default set that fits the projectile, and the output says so
             spec = default_spec(s, src, ff)
         # the numerics against the longest flight of the table (its highest elevation)

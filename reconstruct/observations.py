@@ -505,7 +505,8 @@ def load_session(path) -> Session:
     path = Path(path)
     doc = read_toml(path)
     sess = session_from_dict(doc, str(path), path.parent)
-    sess.inputs = {str(path): "session", **sess.inputs}
+    from .shot import referenced_files
+    sess.inputs = {str(path): "session", **sess.inputs, **referenced_files(doc, path)}
     return sess
 
 

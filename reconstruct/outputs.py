@@ -226,6 +226,9 @@ class OutputSet:
         """True when some output goes to stdout (the command should then print nothing else there)."""
         return any(o.target == STDOUT for o in self._outputs.values())
 
+    _ROLE_NAMES = {"shot": "shot file", "session": "session file", "observations": "observations CSV",
+                   "case": "case file"}
+
     def _input_table(self) -> list[tuple[str, str, str, tuple | None]]:
         rows = []
         for p, role in list(self._inputs.items()) + [(p, "a file read while loading the inputs")
@@ -233,7 +236,7 @@ class OutputSet:
             real, ident, st = _identity(p)
             if st is not None and not stat.S_ISREG(st.st_mode):
                 continue  # /dev/urandom, a folder listing: not something an output could replace
-            rows.append((p, role, real, ident))
+            rows.append((p, self._ROLE_NAMES.get(role, role), real, ident))
         return rows
 
     def _refuse(self, flag, given, expected):

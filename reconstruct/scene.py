@@ -781,4 +781,6 @@ def load_case(path) -> Case:
     if isinstance(atm, dict) and isinstance(atm.get("profile"), str):
         p = Path(atm["profile"])
         case.inputs.append(str(p if p.is_absolute() else path.parent / p))
+    from .shot import referenced_files
+    case.inputs += [f for f in referenced_files(doc, path) if f not in case.inputs]   # e.g. a cd_file
     return case

@@ -261,11 +261,37 @@ def read_toml(path) -> dict:
         raise InputError(str(path), "(file)", "a UTF-8 text TOML file", None) from None
 
 
+def referenced_files(doc: dict, path) -> dict:
+    """Files a SHOT/CASE/SESSION document names besides itself (bullet database files, a cd_file, an atmosphere
+    profile), path -> role: for provenance, and so that no output of the command may replace them."""
+    from . import bullets
+    base = Path(path).parent
+    found: dict = {}
+    proj = doc.get("projectile")
+    names = doc.get("bullet")
+    if isinstance(proj, dict):
+        names = names or proj.get("bullet")
+        if isinstance(proj.get("cd_file"), str):
+            cd = Path(proj["cd_file"])
+            found[str(cd if cd.is_absolute() else base / cd)] = "drag table (projectile.cd_file)"
+    for b in (names if isinstance(names, list) else [names]):
+        if isinstance(b, str):
+            try:
+                found[str(bullets._db_files()[bullets.resolve_id(b)])] = f"bullet file ({b})"
+            except (KeyError, InputError):
+                pass
+    atm = doc.get("atmosphere")
+    if isinstance(atm, dict) and isinstance(atm.get("profile"), str):
+        pr = Path(atm["profile"])
+        found[str(pr if pr.is_absolute() else base / pr)] = "atmosphere profile"
+    return found
+
+
 def load_shot(path) -> Shot:
     path = Path(path)
     doc = read_toml(path)
     shot = shot_from_dict(doc, str(path), path.parent)
-    shot.inputs = {str(path): "shot"}
+    shot.inputs = {str(path): "shot", **referenced_files(doc, path)}
     return shot
 
 
