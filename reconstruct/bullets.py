@@ -461,7 +461,7 @@ def summary_row(bullet_id: str) -> dict:
     d = raw(bullet_id)
     p = load(bullet_id)
     if p.bc_bands:
-        bc_text = "/".join(f"{b.bc:g}" for b in p.bc_bands)
+        bc_text = " / ".join(f"{b.bc:g}" for b in p.bc_bands)
     else:
         bc_text = f"{p.bc:g}" if p.bc is not None else "table"
     return tidy({

@@ -48,7 +48,7 @@ def bullets_table(rows: list[dict], width: int) -> Table:
         sig = "—" if r.get("bc_sigma") is None else f"{100 * r['bc_sigma']:.0f}%"
         fn = "—" if r["drag_function"] == "table" else r["drag_function"]
         mass = f"{r['mass_gr']:.1f}" if r["mass_gr"] < 10_000 else f"{r['mass_kg']:.3g} kg"  # shells, rockets
-        cells = [r["id"], r["calibre"], mass, r["bc"], fn, sig]
+        cells = [r["id"], r["calibre"], mass, r["bc"].replace(" / ", "/"), fn, sig]
         if wide:
             cells += [r["name"], ", ".join(r["aliases"])]
         t.add_row(*(escape(str(c)) for c in cells))
