@@ -250,8 +250,8 @@ def check(kind: str, value: float, *, source: str | None, field: str, typed=None
     lo, hi = lim.possible
     outside = (m <= lo or m >= hi) if lim.open_ends else (m < lo or m > hi)
     # a float round trip (e.g. 90 deg -> rad -> deg) must not push an exact bound over the edge
-    if outside and not lim.open_ends and (math.isclose(m, lo, rel_tol=1e-12, abs_tol=1e-12)
-                                          or math.isclose(m, hi, rel_tol=1e-12, abs_tol=1e-12)):
+    if outside and not lim.open_ends and any(math.isclose(m, b, rel_tol=1e-9, abs_tol=1e-12 if b == 0 else 0.0)
+                                             for b in (lo, hi)):
         outside = False
     if outside:
         between = "strictly between" if lim.open_ends else "between"
@@ -299,11 +299,11 @@ def available_memory() -> int:
 
 
 def human_bytes(n: float) -> str:
-    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB"):
-        if abs(n) < 1024 or unit == "EiB":
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if abs(n) < 1024:
             return f"{n:.1f} {unit}" if unit != "B" else f"{n:.0f} B"
         n /= 1024.0
-    return f"{n:.3g} B"  # pragma: no cover
+    return f"{n:.3g} EiB"
 
 
 def human_time(s: float) -> str:

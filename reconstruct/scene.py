@@ -584,6 +584,9 @@ def parse_constraints(t: dict | None, source, base_dir: Path | None = None) -> C
     c.muzzle_height = _range2(t["muzzle_height"], "length", "constraints.muzzle_height", source)
     if c.muzzle_height[0] < 0:
         raise InputError(source, "constraints.muzzle_height", "heights at or above the ground (>= 0)", t["muzzle_height"])
+    for k in (0, 1):
+        limits.check("muzzle_height", c.muzzle_height[k], source=source, field=f"constraints.muzzle_height[{k}]",
+                     typed=t["muzzle_height"][k])
     c.min_range = _q(t, "min_range", "length", prefix, source, nonneg=True)
     c.max_range = _q(t, "max_range", "length", prefix, source, positive=True)
     if c.min_range is not None and c.max_range is not None and c.min_range >= c.max_range:

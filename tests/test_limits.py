@@ -9,6 +9,7 @@ file, the field (or the flag) and the value as typed, and no traceback; no refus
 from __future__ import annotations
 
 import json
+import math
 import re
 import shutil
 import sys
@@ -187,6 +188,11 @@ CASE_ROWS = [
                                                    'bullet = ["litz-308-175-smk-g7", "m118-special-ball-308-174-fmjbt"]'
                                                    '\nbullet_weights = [1e308, 1e308]'), "bullet_weights[0]", "1e+308"),
     ("samples 50", lambda p: sub(p, "samples = 20000", "samples = 50"), "solver.samples", "50"),
+    ("muzzle height band 1e9 m", lambda p: sub(p, '["0.3 m", "1.8 m"]', '["0.3 m", "1e9 m"]'),
+     "constraints.muzzle_height[1]", "1e9 m"),
+    ("bullet weight 1e-13", lambda p: sub(p, 'bullet = "litz-308-175-smk-g7"',
+                                          'bullet = ["litz-308-175-smk-g7", "m118-special-ball-308-174-fmjbt"]'
+                                          '\nbullet_weights = [1e-13, 1]'), "bullet_weights[0]", "1e-13"),
     ("case muzzle velocity 1e9 m/s", lambda p: sub(p, 'muzzle_velocity = "790 m/s"', 'muzzle_velocity = "1e9 m/s"'),
      "launch.muzzle_velocity", "1e9 m/s"),
 ]
@@ -359,6 +365,10 @@ def test_check_bands():
         with pytest.raises(InputError) as ei:
             limits.check("muzzle_velocity", bad, source="f", field="v", typed=str(bad), warnings=w)
         assert ei.value.field == "v" and ei.value.got == str(bad)
+    # a tiny lower bound is not blurred by an absolute tolerance; an exact bound after a unit round trip holds
+    with pytest.raises(InputError):
+        limits.check("bullet_weight", 1e-13, source="f", field="w", warnings=w)
+    limits.check("latitude", math.radians(90.0), source="f", field="lat", warnings=w)
     # magnitude bands (signed winds) and a unit offset (degC)
     with pytest.raises(InputError):
         limits.check("wind", -200.0, source="f", field="w", warnings=w)
