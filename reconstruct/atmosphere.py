@@ -736,6 +736,7 @@ _KEYS = ("model", "altitude", "pressure", "temperature", "humidity", "density", 
 _MODELS = ("standard", "station", "constant", "profile", "metro")
 _PROFILE_COLUMNS = ("height_m", "temperature_K", "pressure_Pa", "humidity_pct")
 _WIND_COLUMNS = ("wind_speed_mps", "wind_from_deg")
+_PROFILE_LIMITS = {"temperature_K": "temperature", "pressure_Pa": "profile_pressure", "wind_speed_mps": "wind"}
 
 
 def _field(key: str) -> str:
@@ -787,6 +788,10 @@ def read_profile_csv(path: str | Path, *, altitude_m: float | None = None, sourc
                 raise InputError(src, f"{name} (line {n})", "a number", cell) from None
             if not math.isfinite(x):
                 raise InputError(src, f"{name} (line {n})", "a finite number", cell)
+            if name in _PROFILE_LIMITS:   # what the air model can stand for (aloft: no station plausibility)
+                from . import limits
+                limits.check(_PROFILE_LIMITS[name], x, source=src, field=f"{name} (line {n})", typed=cell,
+                             possible_only=True)
             cols[name].append(x)
     try:
         return ProfileAtmosphere(cols["height_m"], cols["temperature_K"], cols["pressure_Pa"], cols["humidity_pct"],

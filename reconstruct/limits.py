@@ -113,6 +113,9 @@ LIMITS: dict[str, Limit] = {
         "a station pressure", "hPa", (300, 1100), (1, 2000),
         "Everest's summit is ~330 hPa, the highest sea-level pressure measured 1084 hPa; the air model (ideal gas, "
         "CIPM-2007) is meaningless far above 2000 hPa (its density even turns non-monotone near 1e6 hPa)", scale=100.0),
+    "profile_pressure": Limit(
+        "a pressure aloft", "hPa", (0, 1100), (0, 2000), "as a station pressure; aloft it falls towards 0",
+        scale=100.0),
     "temperature": Limit(
         "an air temperature", "degC", (-70, 60), (-123.15, 126.85),
         "-89 degC (Vostok) and +57 degC (Death Valley) are the extremes measured; 150-400 K bounds the gas "
@@ -230,12 +233,13 @@ def _plain(v):
 
 
 def check(kind: str, value: float, *, source: str | None, field: str, typed=None, warnings: list | None = None,
-          note: str = "") -> float:
+          note: str = "", possible_only: bool = False) -> float:
     """``value`` (SI float) checked against the stated ranges of ``kind``. Returns it unchanged.
 
     Not finite or outside "possible": InputError(source, field, <the range and why>, typed).
     Outside "plausible": a warning (into ``warnings``, else the active :func:`collecting` list).
-    ``typed`` is the value as the user typed it (defaults to ``value``).
+    ``typed`` is the value as the user typed it (defaults to ``value``). ``possible_only``: no plausibility
+    warning (values aloft in a measured profile are not station values).
     """
     lim = LIMITS[kind]
     shown = _typed(value, typed)
@@ -260,7 +264,7 @@ def check(kind: str, value: float, *, source: str | None, field: str, typed=None
         raise InputError(source, field, f"{lim.what} {pre}{between} {_num(lo)}{u} and {_num(hi)}{u} "
                          f"({lim.why}){note}", shown)
     plo, phi = lim.plausible
-    if m < plo or m > phi:
+    if not possible_only and (m < plo or m > phi):
         warn(f"{source or 'input'}: field '{field}': {shown} is outside the usual range of {lim.what} "
              f"({lim.describe(lim.plausible)}); used as given", warnings)
     return x

@@ -285,6 +285,17 @@ def test_firing_table_refused(tmp_path, capsys, no_integration, name, body, fiel
         assert "90 deg'" not in err and "91 deg" in err
 
 
+def test_profile_csv_pressure_refused(tmp_path, capsys, no_integration):
+    """S6 for a measured profile: a level at 1e9 hPa is refused naming the CSV, the column and the line."""
+    p = copy_case(tmp_path, SHOT)
+    prof = tmp_path / "profile.csv"
+    prof.write_text("height_m,temperature_K,pressure_Pa,humidity_pct\n0,288.15,101325,50\n"
+                    "100,287.5,1e11,50\n")
+    sub(p, 'model = "standard"\naltitude = "0 m"', 'model = "profile"\nprofile = "profile.csv"')
+    code, out, err = run(["simulate", str(p)], capsys)
+    assert_refused(code, out, err, "profile.csv", "pressure_Pa (line 3)", "1e11")
+
+
 def test_m5_missing_database_folder_message(tmp_path, capsys, monkeypatch, no_integration):
     monkeypatch.setenv("RECONSTRUCT_BULLETS_DB", str(tmp_path / "nowhere"))
     from reconstruct import bullets
