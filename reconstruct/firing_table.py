@@ -153,7 +153,8 @@ def load_input(path):
         if spec is None:  # no [firing_table]: a default set that fits the projectile, and the output says so
             spec = default_spec(s, src, ff)
         # the numerics against the longest flight of the table (its highest elevation)
-        limits.check_shot_numerics(replace(s, launch=replace(s.launch, quadrant_elevation=float(np.max(spec.elevations)))))
+        limits.check_shot_numerics(replace(s, launch=replace(s.launch, quadrant_elevation=float(np.max(spec.elevations)))),
+                                   batch=(1 + 2 * len(PERTURBATIONS)) * spec.elevations.size)
     s.warnings = warns
     return s, spec
 

@@ -412,7 +412,8 @@ def check_output_rows(rows: float, *, source, field, typed, sensible: str, warni
              f"{lim.plausible[1]:g}); used as given", warnings)
 
 
-def check_shot_numerics(shot, *, names: dict | None = None, warnings: list | None = None) -> FlightEstimate | None:
+def check_shot_numerics(shot, *, names: dict | None = None, warnings: list | None = None,
+                        batch: int | None = None) -> FlightEstimate | None:
     """The [model] numerics of a Shot against its flight, before anything is integrated.
 
     ``names`` maps a ModelSettings attribute to (field, typed) for the message (a flag such as ``--step`` or a
@@ -434,6 +435,8 @@ def check_shot_numerics(shot, *, names: dict | None = None, warnings: list | Non
     compiled = (m.solver == "point-mass" and m.method in ("auto", "rk4") and shot.launch.latitude is None
                 and type(shot.wind).__name__ == "ConstantWind")
     per_step = SECONDS_PER_STEP["compiled" if compiled else "python"]
+    if batch:   # ``batch`` trajectories in lock-step in one numpy RK4 call (a firing table): ~0.25 us each a step
+        per_step = SECONDS_PER_STEP["python"] + 2.5e-7 * batch
     if "dt" in names:
         f, typed = names["dt"]
         check_dt(m.dt, flight, source=_src(f, file_src), field=f, typed=typed,
