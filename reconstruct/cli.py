@@ -324,8 +324,17 @@ class Terminated(BaseException):
     """SIGTERM, raised like KeyboardInterrupt so that every cleanup path (temporary outputs) runs."""
 
 
+class Interrupted(BaseException):
+    """SIGINT. Not a KeyboardInterrupt: typer turns that into a silent exit 130 before main() could say what was
+    (not) written; cleanup paths catch BaseException, so they still run."""
+
+
 def _on_sigterm(signum, frame):
     raise Terminated()
+
+
+def _on_sigint(signum, frame):
+    raise Interrupted()
 
 
 def _written() -> str:
@@ -349,10 +358,14 @@ def main(argv: list[str] | None = None) -> int:
     debug = "--debug" in args or os.environ.get("RECONSTRUCT_DEBUG") == "1"
     try:
         signal.signal(signal.SIGTERM, _on_sigterm)
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # an ignored SIGINT (nohup) stays ignored
+            signal.signal(signal.SIGINT, _on_sigint)
     except ValueError:  # not the main thread (tests calling main() from a worker)
         pass
     try:
         rv = app(args=args, prog_name="reconstruct", standalone_mode=False)
+        if rv == cli_common.EXIT_SIGINT:  # typer's silent exit 130 for a KeyboardInterrupt raised elsewhere
+            cli_common.say_error(f"interrupted, {_written()}")
         return int(rv or 0) if isinstance(rv, int) else 0
     except typer.Exit as exc:
         return exc.exit_code
@@ -363,7 +376,7 @@ def main(argv: list[str] | None = None) -> int:
         if json_out:
             cli_common.print_json_error(exc, "usage", exc.exit_code)
         return exc.exit_code
-    except (KeyboardInterrupt, typer.Abort):
+    except (KeyboardInterrupt, Interrupted, typer.Abort):
         cli_common.say_error(f"interrupted, {_written()}")
         return cli_common.EXIT_SIGINT
     except Terminated:

@@ -75,6 +75,8 @@ def run_solve(case_file: Path, *, samples=None, seed=None, model="point-mass", r
             refinement_inputs(case, model)
         # the outputs are checked once the inputs are known, before any work
         outs.add_inputs({str(case_file): "case file", **({str(model_file): "model file"} if model_file else {})})
+        if case.constraints.terrain is not None:
+            outs.add_inputs({case.constraints.terrain.path: "terrain grid (constraints.terrain)"})
         outs.add_inputs(case.inputs, "case input (bullet, terrain, profile or drag file)")
         if json_out:
             outs.claim_stdout("--json")

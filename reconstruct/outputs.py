@@ -380,17 +380,48 @@ class OutputSet:
         except OSError as exc:
             raise self._failed(o, exc) from None
         with _signals_held():
-            done = []
+            # keep the files about to be replaced (a hard link costs nothing), so a rename failing half-way
+            # can be undone and the set stays all-or-nothing
+            backups: dict[str, str | None] = {}
+            for o in files:
+                backups[o.target] = None      # None: no file before; "": one we could not keep
+                if os.path.exists(o.target):
+                    backups[o.target] = ""
+                    try:
+                        os.link(o.target, o.tmp + ".orig")
+                        backups[o.target] = o.tmp + ".orig"
+                    except OSError:  # no hard links here (some network or FAT file systems)
+                        pass
+            done: list[_Output] = []
             try:
                 for o in files:
                     os.replace(o.tmp, o.target)
                     o.tmp = None
-                    done.append(o.target)
-            except OSError as exc:  # rename in one folder practically never fails; say exactly what happened
+                    done.append(o)
+            except OSError as exc:
+                for d in done:  # undo: the old file back, or no file where there was none
+                    try:
+                        if backups[d.target]:
+                            os.replace(backups.pop(d.target), d.target)
+                        elif backups[d.target] is None:
+                            os.unlink(d.target)
+                    except OSError:
+                        pass
+                for b in backups.values():
+                    if b:
+                        try:
+                            os.unlink(b)
+                        except OSError:
+                            pass
                 self.abort()
-                raise OutputError(o.flag, o.given, describe_os_error(exc),
-                                  [x.label for x in files if x.target not in done]) from None
-            _COMMITTED.extend(done)
+                raise OutputError(o.flag, o.given, describe_os_error(exc), [x.label for x in files]) from None
+            for b in backups.values():
+                if b:
+                    try:
+                        os.unlink(b)
+                    except OSError:
+                        pass
+            _COMMITTED.extend(o.given for o in done)
             self._done = True
         for o in self._outputs.values():
             if o.target == STDOUT:

@@ -277,7 +277,7 @@ def referenced_files(doc: dict, path) -> dict:
     for b in (names if isinstance(names, list) else [names]):
         if isinstance(b, str):
             try:
-                found[str(bullets._db_files()[bullets.resolve_id(b)])] = f"bullet file ({b})"
+                found[str(bullets.entry_path(b))] = f"bullet file ({b})"
             except (KeyError, InputError):
                 pass
     atm = doc.get("atmosphere")
