@@ -306,8 +306,8 @@ def test_add_and_delete_evidence_items():
             assert [e["id"] for e in app.doc["evidence"]] == ["wall", "E2"]
             case = app.screen
             assert case.query_one("#f-evidence-1--id", Field).value == "E2"
-            # a second item on the same path has to be clearly separated from the first
-            assert "complete" not in str(case.query_one("#case-status").render()) or True
+            # a new item has no position and no direction yet: the case is not complete until they are entered
+            assert "not ready" in str(case.query_one("#case-status").render())
             await pilot.press("ctrl+y")
             await pilot.pause()
             await pilot.press("y")

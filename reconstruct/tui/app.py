@@ -62,12 +62,14 @@ class ReconstructApp(App):
         self.current = start or "case"
         self._initial_path = Path(path) if path else None
         self._load_error: str | None = None
+        self.failed_open: tuple[Path, str, str] | None = None   # (path, error, screen) of a start file not opened
         if self._initial_path is not None:
             try:
                 self.current = self._load(self._initial_path)
             except InputError as exc:
                 self._load_error = str(exc)
                 self.current = adapters.kind_screen(self._initial_path)
+                self.failed_open = (self._initial_path, str(exc), self.current)
         self.current = start or self.current
 
     # -- loading --------------------------------------------------------------------------------------------
@@ -117,6 +119,9 @@ class ReconstructApp(App):
         """The error of a file that cannot be opened stays on screen until the user decides what to do."""
         def chosen(what: str | None) -> None:
             self._load_error = None
+            if what == "new" and self.failed_open is not None:
+                self.failed_open = None       # the user chose to go on with a new case
+                self.get_screen("case").refresh_status()
             if what == "open":
                 self.action_open()
             elif what == "quit":
@@ -129,6 +134,7 @@ class ReconstructApp(App):
         except InputError as exc:
             self.show_load_error(path, str(exc), back="Back")
             return
+        self.failed_open = None
         screen = self.get_screen(target)
         if hasattr(screen, "mark_stale"):
             screen.mark_stale()
@@ -139,6 +145,7 @@ class ReconstructApp(App):
         self._switch(target, force_resume=True)
 
     def new_case(self) -> None:
+        self.failed_open = None
         self.doc, self.doc_path, self.dirty = adapters.new_case_doc(), None, False
         self.invalid_fields = []
         screen = self.get_screen("case")

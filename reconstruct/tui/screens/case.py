@@ -78,8 +78,7 @@ class EvidenceForm(Widget):
         i = min(self.index, len(items) - 1)
         item = items[i]
         p = f"evidence[{i}]"
-        yield Label(f"Evidence item {i + 1} of {len(items)} (alt+↑/↓ moves it: the first is the one the bullet "
-                    "struck first)", classes="section")
+        yield Label(f"Item {i + 1} of {len(items)} · alt+↑/↓ reorders (first = struck first)", classes="section")
         yield field("id", f"{p}.id", "text", doc)
         yield field("path (same bullet)", f"{p}.path", "text", doc, optional=True,
                     placeholder="items on one bullet path share it")
@@ -317,6 +316,8 @@ class CaseScreen(Screen):
     def _update_title(self) -> None:
         app = self.app
         name = str(app.doc_path) if app.doc_path else "(new case, not saved)"
+        if app.failed_open is not None and app.failed_open[2] == "case":
+            name = f"{app.failed_open[0]} (not opened)"
         self.title = "Case"
         self.query_one(NavBar).info = name + (" *" if app.dirty else "")
 
@@ -344,9 +345,20 @@ class CaseScreen(Screen):
         self._update_title()
         self.validate_case()
 
+    def refresh_status(self) -> None:
+        if self.is_mounted:
+            self._update_title()
+            self.validate_case()
+
     def validate_case(self) -> bool:
         app = self.app
         status = self.query_one("#case-status", Static)
+        if app.failed_open is not None and app.failed_open[2] == "case":
+            # never a default "complete" case in place of the file that was asked for
+            path, msg, _ = app.failed_open
+            status.update(f"⚠ {path} was not opened: {msg} (ctrl+o opens another, ctrl+n starts a new case)")
+            status.set_class(True, "-bad")
+            return False
         bad = [f for f in self.query(Field) if f.error]
         app.invalid_fields = [f.key for f in bad]
         if bad:

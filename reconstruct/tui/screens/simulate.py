@@ -103,7 +103,9 @@ class SimulateScreen(Screen):
 
     def on_mount(self) -> None:
         self.title = "Simulate"
-        self.query_one(NavBar).info = str(self.app.shot_path) if self.app.shot_path else ""
+        failed = self.app.failed_open
+        self.query_one(NavBar).info = (str(self.app.shot_path) if self.app.shot_path else
+                                       f"{failed[0]} (not opened)" if failed and failed[2] == "simulate" else "")
 
     def mark_stale(self) -> None:
         self._stale = True
@@ -159,6 +161,10 @@ class SimulateScreen(Screen):
         return base
 
     def action_run(self) -> None:
+        failed = self.app.failed_open
+        if failed is not None and failed[2] == "simulate":
+            self._status(f"⚠ {failed[0]} was not opened: {failed[1]}", True)
+            return
         try:
             doc = self.shot_doc()
         except InputError as exc:

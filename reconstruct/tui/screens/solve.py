@@ -56,7 +56,7 @@ class SolveScreen(Screen):
         with Grid(id="solve-body"):
             yield DataTable(id="results", cursor_type="row", zebra_stripes=True)
             yield Plot("Plan view", "East (m)", "North (m)", id="plan")
-            yield Plot("Side view", "distance back from first impact (m)", "Up (m)", id="side")
+            yield Plot("Side view", "back from first impact (m)", "Up (m)", id="side")
         yield Footer(compact=True, show_command_palette=False)
 
     def on_mount(self) -> None:
@@ -81,7 +81,7 @@ class SolveScreen(Screen):
 
     def _update_header(self) -> None:
         app = self.app
-        cid = adapters.get_path(app.doc, "case.title") or adapters.get_path(app.doc, "case.id") or "case"
+        cid = adapters.get_path(app.doc, "case.id") or adapters.get_path(app.doc, "case.title") or "case"
         self.title = "Solve"
         self.query_one(NavBar).info = f"{cid}" + (" *" if app.dirty else "")
 
@@ -106,6 +106,9 @@ class SolveScreen(Screen):
             self.app.notify("samples and seed are whole numbers", severity="error")
             return
         app = self.app
+        if app.failed_open is not None and app.failed_open[2] == "case":
+            self._status(f"⚠ {app.failed_open[0]} was not opened (F2 says why): nothing to solve", bad=True)
+            return
         if app.invalid_fields:
             self._status(f"⚠ the case is not complete: {len(app.invalid_fields)} field(s) on the Case screen (F2) are "
                          f"not valid, first {app.invalid_fields[0]}", bad=True)

@@ -32,7 +32,10 @@ class NavBar(Widget):
                 t.append(f"{label} ", style="dim")
         if self.info:
             room = self.size.width - t.cell_len - 2
-            info = self.info if len(self.info) <= room else "…" + self.info[-(room - 1):] if room > 1 else ""
+            info = self.info
+            if len(info) > room and "/" in info:      # a path that does not fit: its file name, whole
+                info = info.rsplit("/", 1)[1]
+            info = info if len(info) <= room else "…" + info[-(room - 1):] if room > 1 else ""
             t.append("  " + info, style="italic")
         return t
 
