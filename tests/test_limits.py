@@ -12,7 +12,6 @@ import json
 import math
 import re
 import shutil
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -35,18 +34,16 @@ class IntegratorCalled(AssertionError):
 
 @pytest.fixture
 def no_integration(monkeypatch):
-    """Any trajectory integration (numpy or compiled) fails the test: refusals happen up front."""
+    """Any trajectory integration (numpy or compiled) fails the test: refusals happen up front. The functions' code
+    is swapped in place, so every reference (also one imported during the test) sees it, and it is restored after."""
     from reconstruct import integrate as integ
+    from reconstruct.solvers import point_mass_fast
 
     def boom(*a, **k):
         raise IntegratorCalled("a refused input reached the integrator")
 
-    for name, mod in list(sys.modules.items()):
-        if name.startswith("reconstruct") and getattr(mod, "integrate", None) is integ.integrate:
-            monkeypatch.setattr(mod, "integrate", boom)
-    monkeypatch.setattr(integ, "integrate", boom)
-    from reconstruct.solvers import point_mass_fast
-    monkeypatch.setattr(point_mass_fast, "path", boom)
+    for fn in (integ.integrate, point_mass_fast.path):
+        monkeypatch.setattr(fn, "__code__", boom.__code__)
 
 
 def copy_case(tmp_path: Path, rel: str) -> Path:
@@ -210,7 +207,7 @@ def test_m2_numerics_is_not_a_contradiction_in_json(tmp_path, capsys, no_integra
     p = copy_case(tmp_path, CASE)
     set_solver_dt(p, '"10 s"')
     code, out, err = run(["solve", str(p), "--json"], capsys)
-    assert code == 2
+    assert code == 2 and "contradiction" not in err
     e = json.loads(out)["error"]
     assert e["kind"] == "input" and e["field"] == "solver.dt" and e["got"] == "10 s"
     assert "1/20" in e["expected"]
@@ -303,7 +300,8 @@ def test_m5_missing_database_folder_message(tmp_path, capsys, monkeypatch, no_in
         fn = getattr(bullets, f, None)
         if hasattr(fn, "cache_clear"):
             fn.cache_clear()
-    code, out, err = run(["simulate", "--bullet", "B2", "--mv", "800 m/s", "--qe", "1 deg"], capsys)
+    code, out, err = run(["simulate", "--bullet", "B2", "--mv", "800 m/s", "--qe", "1 deg", "--json"], capsys)
+    assert json.loads(out)["error"]["kind"] == "input"
     for f in ("_db_files", "_db_raw", "db_files", "entries"):
         fn = getattr(bullets, f, None)
         if hasattr(fn, "cache_clear"):
@@ -404,3 +402,11 @@ def test_memory_estimate_refuses_before_allocating():
         limits.check_step_count(steps=1e13, source="f", field="model.dt", typed="1e-12 s", sensible="a step",
                                 per_step_s=1e-5)
     assert "TiB" in str(ei.value) or "PiB" in str(ei.value)
+
+
+def test_the_no_integration_guard_works(tmp_path, capsys, no_integration):
+    """The guard itself: a valid shot does reach the integrator, and the run fails (so the refusals above prove
+    that nothing was integrated)."""
+    p = copy_case(tmp_path, SHOT)
+    code, out, err = run(["simulate", str(p)], capsys)
+    assert code == 70 and "IntegratorCalled" in err
