@@ -408,5 +408,5 @@ def test_the_no_integration_guard_works(tmp_path, capsys, no_integration):
     """The guard itself: a valid shot does reach the integrator, and the run fails (so the refusals above prove
     that nothing was integrated)."""
     p = copy_case(tmp_path, SHOT)
-    code, out, err = run(["simulate", str(p)], capsys)
+    code, _out, err = run(["simulate", str(p)], capsys)
     assert code == 70 and "IntegratorCalled" in err
