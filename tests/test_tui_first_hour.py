@@ -247,9 +247,8 @@ def test_the_focused_field_is_clearly_visible():
             await pilot.pause()
             la, lb = a.query_one("Label.field-label"), b.query_one("Label.field-label")
             # the focused input's background stands apart from an unfocused one (not a 5 % tint)
-            fa, fb = a.input.styles.background, b.input.styles.background
-            assert abs(fa.brightness - fb.brightness) > 0.08 or fa.rgb != fb.rgb and max(
-                abs(x - y) for x, y in zip(fa.rgb, fb.rgb)) > 40
+            fa, fb = a.input.rich_style.bgcolor.triplet, b.input.rich_style.bgcolor.triplet   # as drawn
+            assert max(abs(x - y) for x, y in zip(fa, fb, strict=True)) > 40, (fa, fb)
             # and its label is marked: its own background and bold
             assert la.styles.background != lb.styles.background and la.styles.background.a > 0
             assert la.styles.text_style.bold and not lb.styles.text_style.bold
@@ -286,7 +285,7 @@ def test_80x24_footer_ids_and_fitted_values_fit(tmp_path):
             case = app.screen
             case.query_one("#case-tabs").active = "tab-evidence"
             await pilot.pause()
-            for item, e in zip(case.query_one("#ev-list", ListView).children, app.doc["evidence"]):
+            for item, e in zip(case.query_one("#ev-list", ListView).children, app.doc["evidence"], strict=True):
                 assert item.query_one("Label").region.width >= len(e["id"])
             # the longest bullet id in the Simulate form
             longest = max(adapters.bullet_rows(), key=lambda r: len(r["id"]))["id"]
@@ -313,7 +312,7 @@ def test_80x24_footer_ids_and_fitted_values_fit(tmp_path):
             assert t.row_count == len(rows) > 3
             widths = sum(c.get_render_width(t) for c in t.columns.values())
             assert widths <= t.scrollable_content_region.width, (widths, t.scrollable_content_region)
-            for k, (eff, rnd, dbic, fit, sel) in enumerate(rows):
+            for k, (_eff, _rnd, _dbic, fit, _sel) in enumerate(rows):
                 shown = str(t.get_row_at(k)[4])
                 assert " ".join(shown.split()) == " ".join(fit.replace("; ", " ").split())   # nothing dropped
                 assert "…" not in shown

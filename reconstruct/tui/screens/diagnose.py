@@ -165,7 +165,7 @@ class DiagnoseScreen(Screen):
             elif held.get("note"):
                 lines.append(f"held-out: {held['note']}")
         self.query_one("#dg-gain", Static).update("\n".join(lines))
-        for q, j, label, unit in QUANTS:
+        for q, j, _label, _unit in QUANTS:
             m = view.compared[:, j]
             series = []
             if m.any():

@@ -151,7 +151,7 @@ class SimulateScreen(Screen):
         if bullet:
             base.pop("projectile", None)
             base["bullet"] = adapters.check_field(bullet, "bullet", "bullet")[0]
-        for _, key, kind, _opt, _hint in FORM:
+        for _, key, _kind, _opt, _hint in FORM:
             text = self.query_one("#sim-" + key.replace(".", "-"), Field).value.strip()
             adapters.set_path(base, key, text or None)
         for k in ("ranges", "step"):
