@@ -178,6 +178,14 @@ LIMITS: dict[str, Limit] = {
         "a ground gradient dU/dE or dU/dN", "", (-0.5, 0.5), (-1, 1), "1 is a 45 deg slope"),
     "scene_height": Limit(
         "a scene height", "m", (-500, 6000), (-12000, 30000), "heights of the ground and of evidence"),
+    "scene_coordinate": Limit(
+        "a scene coordinate (E, N or U)", "m", (-10000, 10000), (-1000000, 1000000),
+        "a scene survey spans metres to a few kilometres from its origin", magnitude=False),
+    "position_sigma": Limit(
+        "a position uncertainty", "m", (0, 1), (0, 100), "a tape or a total station gives millimetres to centimetres"),
+    "hole_size": Limit(
+        "a bullet-hole width or length", "mm", (1, 300), (0.01, 2000),
+        "a hole is about a calibre wide and up to some calibres long at grazing incidence", scale=1e-3),
     "firing_table_rows": Limit(
         "a number of firing-table elevations", "rows", (1, 2000), (1, 2000), "each row is 11 trajectories"),
 }

@@ -464,6 +464,11 @@ def parse_evidence(t: dict, index: int, source) -> Evidence:
         psig = np.full(3, to_si(ps, "length", field=f"{prefix}.position_sigma", source=source))
     if np.any(psig < 0):
         raise InputError(source, f"{prefix}.position_sigma", "non-negative uncertainties", ps)
+    for k in range(3):
+        limits.check("scene_coordinate", pos[k], source=source, field=f"{prefix}.position[{k}]",
+                     typed=t["position"][k])
+        limits.check("position_sigma", psig[k], source=source, field=f"{prefix}.position_sigma"
+                     + (f"[{k}]" if isinstance(ps, list) else ""), typed=ps[k] if isinstance(ps, list) else ps)
     path = t.get("path", t["id"])
     if not isinstance(path, str) or not path.strip():
         raise InputError(source, f"{prefix}.path", "a path name such as \"p1\"", path)
@@ -496,7 +501,7 @@ def parse_evidence(t: dict, index: int, source) -> Evidence:
         nv = t["surface_normal"]
         if not isinstance(nv, list) or len(nv) != 3:
             raise InputError(source, f"{prefix}.surface_normal", "three bare numbers [east, north, up] (a direction)", nv)
-        n = np.array([bare(v, field=f"{prefix}.surface_normal[{k}]", source=source) for k, v in enumerate(nv)])
+        n = np.array([limits.number(v, field=f"{prefix}.surface_normal[{k}]", source=source) for k, v in enumerate(nv)])
         if not np.linalg.norm(n) > 0:
             raise InputError(source, f"{prefix}.surface_normal", "a non-zero direction", nv)
         n = n / np.linalg.norm(n)
@@ -504,6 +509,8 @@ def parse_evidence(t: dict, index: int, source) -> Evidence:
         L = _q(t, "length", "length", prefix, source, positive=True)
         if w > L:
             raise InputError(source, f"{prefix}.width", f"a width not larger than the length ({t['length']})", t["width"])
+        limits.check("hole_size", w, source=source, field=f"{prefix}.width", typed=t["width"])
+        limits.check("hole_size", L, source=source, field=f"{prefix}.length", typed=t["length"])
         ws = _q(t, "width_sigma", "length", prefix, source, nonneg=True)
         ls = _q(t, "length_sigma", "length", prefix, source, nonneg=True)
         laz = _angle_in(t, "long_axis_azimuth", prefix, source, -2 * math.pi, 2 * math.pi,

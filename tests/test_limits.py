@@ -185,6 +185,10 @@ CASE_ROWS = [
                                                    'bullet = ["litz-308-175-smk-g7", "m118-special-ball-308-174-fmjbt"]'
                                                    '\nbullet_weights = [1e308, 1e308]'), "bullet_weights[0]", "1e+308"),
     ("samples 50", lambda p: sub(p, "samples = 20000", "samples = 50"), "solver.samples", "50"),
+    ("evidence position 1e9 m", lambda p: sub(p, '["1.03 m", "0.00 m", "1.27 m"]', '["1e9 m", "0.00 m", "1.27 m"]'),
+     "evidence[0].position[0]", "1e9 m"),
+    ("evidence position_sigma 1 km", lambda p: sub(p, 'position_sigma = "1 cm"', 'position_sigma = "1 km"'),
+     "evidence[0].position_sigma", "1 km"),
     ("muzzle height band 1e9 m", lambda p: sub(p, '["0.3 m", "1.8 m"]', '["0.3 m", "1e9 m"]'),
      "constraints.muzzle_height[1]", "1e9 m"),
     ("bullet weight 1e-13", lambda p: sub(p, 'bullet = "litz-308-175-smk-g7"',
@@ -199,6 +203,17 @@ CASE_ROWS = [
 def test_case_refused(tmp_path, capsys, no_integration, name, edit, field, typed):
     p = copy_case(tmp_path, CASE)
     edit(p)
+    code, out, err = run(["solve", str(p)], capsys)
+    assert_refused(code, out, err, p.name, field, typed)
+
+
+@pytest.mark.parametrize("old,new,field,typed", [
+    ("surface_normal = [0, 0, 1]", 'surface_normal = ["up", 0, 1]', "evidence[0].surface_normal[0]", "up"),
+    ('width = "11.5 mm"', 'width = "1e-9 mm"', "evidence[0].width", "1e-9 mm"),
+])
+def test_hole_ellipse_refused(tmp_path, capsys, no_integration, old, new, field, typed):
+    p = copy_case(tmp_path, "roof-shooter-into-ground.toml")
+    sub(p, old, new)
     code, out, err = run(["solve", str(p)], capsys)
     assert_refused(code, out, err, p.name, field, typed)
 
