@@ -435,8 +435,10 @@ def check_shot_numerics(shot, *, names: dict | None = None, warnings: list | Non
         return None
     v0 = shot.launch.muzzle_velocity
     k = drag_k(shot.projectile, shot.atmosphere, v0)
-    flight = estimate_flight(v0, shot.launch.quadrant_elevation, k=k, gravity=m.gravity,
-                             height=shot.launch.muzzle_height,
+    h = shot.launch.muzzle_height
+    if h <= 0 and (m.ranges or m.max_range is not None):
+        h = 1000.0   # no ground stated: the path goes on below the muzzle to the requested range (at most 1 km down)
+    flight = estimate_flight(v0, shot.launch.quadrant_elevation, k=k, gravity=m.gravity, height=h,
                              max_range=m.max_range if m.max_range is not None else (max(m.ranges) if m.ranges else None),
                              max_time=m.max_time)
     uses_dt = m.solver in ("point-mass", "point-mass-2d", "flat-fire", "mpm") and m.method in ("auto", "rk4")
