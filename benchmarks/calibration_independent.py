@@ -7,8 +7,9 @@ benchmarks/independent_forward.py (own derivative, own ICAO atmosphere, scipy DO
 the true arrival direction and impact point plus the stated noise. Each scene is written as a case dict (the schema
 of cases/*.toml) and solved in-process.
 
-Settings (bullet: litz-308-175-smk-g7, muzzle velocity 790 +- 15 m/s, truth drawn from that normal; muzzle 0.3-1.8 m
-above flat ground at height 0, uniform; azimuth of fire uniform; impact within +-20 m of the scene origin):
+Settings (bullet: litz-308-175-smk-g7, muzzle velocity 790 +- 15 m/s, truth drawn from that normal; the truth's drag
+scaled by k ~ N(1, bc_sigma) within 3.5 sigma when the bullet states a bc_sigma, as the solver samples it; muzzle
+0.3-1.8 m above flat ground at height 0, uniform; azimuth of fire uniform; impact within +-20 m of the origin):
 
   a  uniform-range     horizontal range uniform 50-600 m; half walls (vertical plane facing the shooter, impact
                        0.5-2.5 m above the ground), half ground strikes.  (The issue's experiment.)
@@ -65,6 +66,7 @@ class Truth:
     impact: list              # ENU m (where the independent model's path strikes)
     mv: float                 # m/s
     muzzle_height: float      # m above the ground
+    drag_scale: float         # truth drag / nominal (= nominal BC / truth BC), drawn from the bullet's bc_sigma
     range_m: float            # horizontal muzzle -> impact
     qe_deg: float
     azimuth_deg: float        # of fire
@@ -102,17 +104,31 @@ def draw_geometry(setting: str, rng: np.random.Generator) -> tuple[str, float, f
     return kind, R, az, h, u, en
 
 
-def make_truth(setting: str, index: int, seed: int = 0) -> Truth:
+def case_bc_sigma() -> float:
+    """The relative BC uncertainty the case states through its bullet (bullets_db ``bc_sigma``; 0 where the
+    solver version has none): the truth's BC is drawn from it, as its muzzle velocity is from 790 +- 15 m/s."""
+    try:
+        from reconstruct import bullets
+        return float(bullets.bc_sigma_of(bullets.load(BULLET_ID)))
+    except (ImportError, AttributeError):
+        return 0.0
+
+
+def make_truth(setting: str, index: int, seed: int = 0, bc_sigma: float | None = None) -> Truth:
     """One truth, flown forward with the independent model (QE: the lower root that strikes the chosen point)."""
     rng = _scene_rng(seed, setting, index, 0)
     kind, R, az, h, u, en = draw_geometry(setting, rng)
     mv = float(rng.normal(MV, MV_SIGMA))
+    # drag factor k ~ N(1, bc_sigma) within 3.5 sigma, as the solver samples it; its own stream keeps the geometry
+    sig = case_bc_sigma() if bc_sigma is None else bc_sigma
+    k = 1.0 + sig * float(np.clip(_scene_rng(seed, setting, index, 999).standard_normal(), -3.5, 3.5))
+    bullet = fwd.Bullet(BULLET.mass_kg, BULLET.diameter_m, BULLET.bc_g7 / k)
     impact = np.array([en[0], en[1], u])
     muzzle = np.array([en[0] - R * math.sin(az), en[1] - R * math.cos(az), GROUND + h])
-    qe, az_fire, hit = fwd.aim(muzzle, impact, mv, BULLET, kind, ground_height=GROUND)
+    qe, az_fire, hit = fwd.aim(muzzle, impact, mv, bullet, kind, ground_height=GROUND)
     if hit.kind != kind:
         raise RuntimeError(f"scene {setting}{index}: the path struck the {hit.kind}, not the {kind}")
-    return Truth(setting, index, kind, muzzle.tolist(), hit.position.tolist(), mv, h,
+    return Truth(setting, index, kind, muzzle.tolist(), hit.position.tolist(), mv, h, k,
                  math.hypot(*(hit.position[:2] - muzzle[:2])), math.degrees(qe), math.degrees(az_fire),
                  math.degrees(hit.azimuth), math.degrees(hit.path_angle), hit.time, hit.speed,
                  float(np.linalg.norm(hit.position - impact)))
@@ -174,7 +190,8 @@ def solve_scene(truth: Truth, sigma_deg: float, *, samples: int, seed: int, nois
     t = time.perf_counter()
     res = solve(case)
     out = {"setting": truth.setting, "index": truth.index, "sigma_deg": sigma_deg, "kind": truth.kind,
-           "range_m": truth.range_m, "qe_deg": truth.qe_deg, "status": res.status,
+           "range_m": truth.range_m, "qe_deg": truth.qe_deg, "drag_scale": truth.drag_scale, "status": res.status,
+           "case_bc_sigma": (res.summary.get("projectile") or {}).get("bc_sigma"),
            "seconds": time.perf_counter() - t}
     sh = res.summary.get("shooter") if res.status == "ok" else None
     if sh is None:
@@ -194,14 +211,15 @@ def solve_scene(truth: Truth, sigma_deg: float, *, samples: int, seed: int, nois
 
 
 def _job(args):
-    setting, index, seed, sigmas, samples = args
-    truth = make_truth(setting, index, seed)
+    setting, index, seed, sigmas, samples, bc_sigma = args
+    truth = make_truth(setting, index, seed, bc_sigma)
     return truth, [solve_scene(truth, s, samples=samples, seed=seed) for s in sigmas]
 
 
 def run(settings, sigmas, n, samples, seed, jobs=1, log=None):
     """All scenes: {(setting, sigma): [record, ...]} and the truths."""
-    tasks = [(s, k, seed, tuple(sigmas), samples) for s in settings for k in range(n)]
+    bc_sigma = case_bc_sigma()
+    tasks = [(s, k, seed, tuple(sigmas), samples, bc_sigma) for s in settings for k in range(n)]
     records = {(s, sg): [] for s in settings for sg in sigmas}
     truths = []
     t0 = time.perf_counter()
@@ -264,16 +282,29 @@ def _cell(s: dict) -> str:
             f"({verdict}, band {100 * band[0]:g}–{100 * band[1]:g} %)")
 
 
-def markdown(records: dict, command: str, samples: int, seed: int, elapsed: float) -> str:
+def solver_version() -> str:
+    """HEAD and whether the solver's sources differ from it (the tree is shared; taken when a run starts)."""
+    def git(*a):
+        return subprocess.run(["git", "-C", str(ROOT), *a], check=False, capture_output=True, text=True,
+                              timeout=10).stdout.strip()
     try:
-        commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], check=False,
-                                capture_output=True, text=True, timeout=10).stdout.strip()
-    except Exception:   # noqa: BLE001 - the commit is only informative
-        commit = "?"
+        head = git("rev-parse", "--short", "HEAD")
+        dirty = git("status", "--short", "--", "reconstruct/inverse.py", "reconstruct/scene.py", "reconstruct/bullets.py",
+                    "bullets_db")
+    except Exception:   # noqa: BLE001 - the version is only informative
+        return "?"
+    return head + (" (with uncommitted changes to " + ", ".join(ln.split()[-1] for ln in dirty.splitlines()) + ")"
+                   if dirty else "")
+
+
+def markdown(records: dict, command: str, samples: int, seed: int, elapsed: float, commit: str | None = None,
+             bc_sigma: float | None = None) -> str:
+    commit = commit or solver_version()
+    bc = "" if bc_sigma is None else f", BC uncertainty {100 * bc_sigma:g} % (case and truth)"
     lines = ["# Independent calibration of `solve` (issue 11, item 5)", "",
              f"Command: `{command}`  ",
              (f"Commit: {commit}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
-              f"{samples} samples per solve, seed {seed}, {elapsed / 60:.1f} min."), "",
+              f"{samples} samples per solve, seed {seed}{bc}, {elapsed / 60:.1f} min."), "",
              ("Truths flown forward by `benchmarks/independent_forward.py` (own point-mass derivative, ICAO "
              "troposphere, G7 table, scipy DOP853 rtol = atol = 1e-10), drawn from priors other than the solver's "
              "(see the header of `benchmarks/calibration_independent.py`); bullet litz-308-175-smk-g7, "
@@ -322,9 +353,10 @@ def main(argv=None) -> int:
     sigmas = [float(x) for x in a.sigmas.split(",")]
     command = "python benchmarks/calibration_independent.py " + " ".join(argv if argv is not None else sys.argv[1:])
     t0 = time.perf_counter()
+    commit, bc_sigma = solver_version(), case_bc_sigma()
     records, truths = run(settings, sigmas, a.n, a.samples, a.seed, a.jobs,
                           log=lambda m: print(m, file=sys.stderr, flush=True))
-    text = markdown(records, command.strip(), a.samples, a.seed, time.perf_counter() - t0)
+    text = markdown(records, command.strip(), a.samples, a.seed, time.perf_counter() - t0, commit, bc_sigma)
     print(text)
     write_atomic(a.out, text)
     if a.json:

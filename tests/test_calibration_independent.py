@@ -123,6 +123,21 @@ def test_truth_scenes_hit_what_they_claim():
                 assert abs(t.impact[2] - t.muzzle[2]) <= 1.0 + 1e-9
 
 
+def test_truth_bc_is_drawn_from_the_stated_uncertainty():
+    """With a bc_sigma the truth's drag is scaled by k ~ N(1, bc_sigma) (within 3.5 sigma), the geometry and the
+    muzzle velocity stay those of the same scene; without one the BC is the nominal."""
+    exact = cal.make_truth("c", 4, seed=2, bc_sigma=0.0)
+    assert exact.drag_scale == 1.0
+    ks = []
+    for k in range(4):
+        t = cal.make_truth("c", k, seed=2, bc_sigma=0.02)
+        ks.append(t.drag_scale)
+        assert t.aim_miss_m < 1e-3 and abs(t.drag_scale - 1.0) <= 0.07
+    t = cal.make_truth("c", 4, seed=2, bc_sigma=0.02)
+    assert t.drag_scale != 1.0 and t.mv == exact.mv and t.muzzle == exact.muzzle and t.kind == exact.kind
+    assert len(set(ks)) == 4
+
+
 def test_noise_on_the_sphere_has_the_stated_sigma():
     """Per-axis sigma: the squared angle from the truth averages 2 sigma^2 (chi-square with 2 dof)."""
     rng = np.random.default_rng(3)
