@@ -819,6 +819,8 @@ def atmosphere_from_table(table: dict | None, source: str | None) -> Atmosphere:
     taken from the standard atmosphere at the station altitude (humidity 0 %). "station" is the same but requires
     pressure and temperature. "metro" is Army Standard Metro at the muzzle. Errors: InputError(source, field, ...).
     """
+    if table is not None and not isinstance(table, dict):
+        raise InputError(source, "atmosphere", "an [atmosphere] table", table)
     table = dict(table or {})
     for key in table:
         if key not in _KEYS:

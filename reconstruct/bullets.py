@@ -327,6 +327,8 @@ def projectile_from_table(t: dict, *, source: str | None, base_dir: Path | None 
                           db_entry: bool = False, prefix: str = "projectile") -> Projectile:
     """Build a projectile from an inline [projectile] table or a bullets_db entry."""
     allowed = PHYSICAL_KEYS | (DB_META_KEYS if db_entry else set())
+    if not isinstance(t, dict):
+        raise InputError(source, prefix, "a [projectile] table with mass, diameter and a drag description", t)
     for key in t:
         if key not in allowed:
             raise InputError(source, f"{prefix}.{key}", "one of " + ", ".join(sorted(allowed)), "unknown field")
