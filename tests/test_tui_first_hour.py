@@ -137,6 +137,10 @@ def test_changing_the_kind_of_direction_leaves_its_fields_empty():
             await pilot.pause()
             from textual.widgets import Select
             case.query_one("#ev-kind", Select).value = "ellipse"
+            for _ in range(20):                                  # the form is rebuilt in the background
+                await pilot.pause(0.05)
+                if case.query("#f-evidence-0--surface_normal"):
+                    break
             await pilot.pause()
             item = app.doc["evidence"][0]
             assert not any(k in item for k in ("azimuth", "surface_normal", "width"))   # nothing made up
@@ -316,6 +320,29 @@ def test_80x24_footer_ids_and_fitted_values_fit(tmp_path):
                 shown = str(t.get_row_at(k)[4])
                 assert " ".join(shown.split()) == " ".join(fit.replace("; ", " ").split())   # nothing dropped
                 assert "…" not in shown
+    run(go())
+
+
+def test_80x24_bullet_tables_fit():
+    async def go():
+        app = ReconstructApp(CASE)
+        async with app.run_test(size=SMALL) as pilot:
+            await pilot.pause()
+            case = app.screen
+            case.query_one("#case-tabs").active = "tab-projectile"
+            await pilot.pause()
+            for where in ("Projectile tab", "bullet picker"):
+                if where == "bullet picker":
+                    await pilot.press("ctrl+b")
+                    await pilot.pause()
+                t = app.screen.query_one("#bullet-table", DataTable)
+                widths = sum(c.get_render_width(t) for c in t.columns.values())
+                assert widths <= t.scrollable_content_region.width, (where, widths, t.scrollable_content_region)
+                assert t.row_count == len(adapters.bullet_rows())
+                for r in range(t.row_count):       # every id and BC whole
+                    row = [str(c) for c in t.get_row_at(r)]
+                    assert all(len(c) <= col.content_width for c, col in zip(row, t.columns.values(),
+                                                                               strict=True))
     run(go())
 
 

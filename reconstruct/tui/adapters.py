@@ -349,6 +349,20 @@ def format_table(t) -> str:
     return str(t)
 
 
+def short_bc(row: dict) -> str:
+    """The BC and its drag function in a few columns ("0.243 G7"; velocity bands as their span, "0.197-0.205 G7"),
+    so that the bullet table fits an 80-column terminal; `reconstruct bullets show` gives every band."""
+    bc, fn = str(row["bc"]), str(row["drag_function"])
+    if bc == "table" or fn == "table":
+        return "Cd table"
+    try:
+        vals = [float(v) for v in bc.split("/")]
+    except ValueError:
+        return f"{bc} {fn}"
+    span = f"{min(vals):g}" if len(set(vals)) == 1 else f"{min(vals):g}-{max(vals):g}"
+    return f"{span} {fn}"
+
+
 def filter_bullets(rows: list[dict], query: str) -> list[dict]:
     words = query.lower().split()
     if not words:

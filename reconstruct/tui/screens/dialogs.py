@@ -173,7 +173,7 @@ class BulletTable(Vertical):
     def on_mount(self) -> None:
         self.rows = adapters.bullet_rows()
         t = self.query_one(DataTable)
-        t.add_columns("id", "calibre", "gr", "BC", "fn")
+        t.add_columns("id", "calibre", "gr", "BC")
         self._fill(self.rows)
         self.select_id(getattr(self.app, "doc", {}).get("bullet") if self.select_current else None)
 
@@ -189,7 +189,7 @@ class BulletTable(Vertical):
         t = self.query_one(DataTable)
         t.clear()
         for r in rows:
-            t.add_row(r["id"], str(r["calibre"]), f"{r['mass_gr']:.0f}", r["bc"], r["drag_function"], key=r["id"])
+            t.add_row(r["id"], str(r["calibre"]), f"{r['mass_gr']:.0f}", adapters.short_bc(r), key=r["id"])
 
     def on_input_changed(self, event: Input.Changed) -> None:
         if event.input.id == "bullet-search":
