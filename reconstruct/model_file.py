@@ -195,7 +195,10 @@ def read_model_file(path) -> ModelExtension:
                                  f"the {name} fit)".replace("  ", " "), v)
         extra = {}
         if "mach_ref" in e:
-            extra["mach_ref"] = float(e["mach_ref"])
+            from .limits import number
+            extra["mach_ref"] = number(e["mach_ref"], source=src, field=f + ".mach_ref", what="a Mach number")
+            if not 0 < extra["mach_ref"] <= 10:
+                raise InputError(src, f + ".mach_ref", "a Mach number between 0 and 10", e["mach_ref"])
         if "elevation_center" in e:
             extra["elevation_center"] = to_si(e["elevation_center"], "angle", field=f + ".elevation_center", source=src)
         effs.append(EffectValue(name, vals, extra=extra, sentence=str(e.get("sentence", ""))))
