@@ -60,9 +60,9 @@ DEG = math.pi / 180.0
 LIMITS: dict[str, Limit] = {
     # --- launch -----------------------------------------------------------------------------------------------
     "muzzle_velocity": Limit(
-        "a muzzle velocity", "m/s", (50, 1800), (1, 5000),
-        "air guns fire at ~100 m/s, the fastest service rounds at ~1800 m/s; 5000 m/s is beyond any powder gun and "
-        "far past the standard drag tables (Mach 8)"),
+        "a muzzle velocity", "m/s", (10, 1800), (1, 5000),
+        "a rocket leaves its rail at 20-40 m/s, air guns fire at ~100 m/s, the fastest service rounds at ~1800 m/s; "
+        "5000 m/s is beyond any powder gun and far past the standard drag tables (Mach 8)"),
     "impact_speed": Limit(
         "an impact speed", "m/s", (10, 1800), (0.1, 5000), "as a muzzle velocity: no bullet arrives faster than it left"),
     "quadrant_elevation": Limit(
@@ -108,6 +108,11 @@ LIMITS: dict[str, Limit] = {
     "band_velocity": Limit(
         "a BC band's lower speed", "ft/s", (0, 5000), (0, 16000), "Sierra's bands span 0-4000 ft/s",
         scale=0.3048),
+    "thrust": Limit(
+        "a rocket motor's mean thrust", "N", (100, 1000000), (0.001, 100000000),
+        "a 122 mm rocket motor gives ~18 kN, large artillery rockets some 100 kN"),
+    "burn_time": Limit(
+        "a motor burning time", "s", (0.01, 60), (0.0001, 600), "tactical rocket motors burn for 1-5 s"),
     # --- atmosphere -------------------------------------------------------------------------------------------
     "pressure": Limit(
         "a station pressure", "hPa", (300, 1100), (1, 2000),

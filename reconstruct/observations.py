@@ -343,6 +343,8 @@ def _parse_motor(t, source) -> Motor:
     mp = to_si(t["propellant_mass"], "mass", field="motor.propellant_mass", source=source)
     if not (thrust > 0 and tb > 0 and mp > 0):
         raise InputError(source, "motor", "positive thrust, burn_time and propellant_mass", t)
+    for kind, v, k in (("thrust", thrust, "thrust"), ("burn_time", tb, "burn_time"), ("mass", mp, "propellant_mass")):
+        limits.check(kind, v, source=source, field=f"motor.{k}", typed=t[k])
     cl = t.get("boost_lift_coefficient", 0.0)
     if isinstance(cl, bool) or not isinstance(cl, (int, float)):
         raise InputError(source, "motor.boost_lift_coefficient", "a bare number", cl)

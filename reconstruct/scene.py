@@ -615,6 +615,8 @@ def parse_wind(t: dict | None, source) -> Wind:
         raise InputError(source, "wind.from", "the azimuth the wind blows from, e.g. '270 deg'", None)
     w.from_azimuth = _q(t, "from", "angle", "wind", source, default=0.0)
     w.speed_sigma = _q(t, "speed_sigma", "velocity", "wind", source, nonneg=True, default=0.0)
+    if "speed_sigma" in t:
+        limits.check("wind", w.speed_sigma, source=source, field="wind.speed_sigma", typed=t["speed_sigma"])
     w.from_sigma = _q(t, "from_sigma", "angle", "wind", source, nonneg=True, default=0.0)
     return w
 
@@ -636,6 +638,9 @@ def parse_solver(t: dict | None, source) -> SolverSettings:
     if s.dt is not None:
         limits.check("dt", s.dt, source=source, field="solver.dt", typed=t["dt"])
     s.min_impact_speed = _q(t, "min_impact_speed", "velocity", "solver", source, positive=True)
+    if s.min_impact_speed is not None:
+        limits.check("impact_speed", s.min_impact_speed, source=source, field="solver.min_impact_speed",
+                     typed=t["min_impact_speed"])
     return s
 
 

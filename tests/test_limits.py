@@ -355,7 +355,8 @@ def test_no_warnings_for_the_shipped_examples(tmp_path):
     from reconstruct.shot import load_shot
     assert load_shot(CASES / SHOT).warnings == []
     assert load_case(CASES / CASE).warnings == []
-    assert load_session(CASES / SESSION).warnings == []
+    for f in sorted((CASES / "sessions").glob("*.toml")):   # a rocket's 26.7 m/s launch velocity too
+        assert load_session(f).warnings == [], f
 
 
 def test_warning_collected_on_the_loaded_object(tmp_path):
