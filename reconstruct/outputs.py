@@ -231,11 +231,14 @@ class OutputSet:
 
     def _input_table(self) -> list[tuple[str, str, str, tuple | None]]:
         rows = []
-        for p, role in list(self._inputs.items()) + [(p, "a file read while loading the inputs")
-                                                     for p in sorted(self._read) if p not in self._inputs]:
+        read = [(p, None) for p in sorted(self._read) if p not in self._inputs]
+        for p, role in list(self._inputs.items()) + read:
             real, ident, st = _identity(p)
+            if role is None and st is None:
+                continue  # an open() that found no file (a probe): nothing an output could replace
             if st is not None and not stat.S_ISREG(st.st_mode):
                 continue  # /dev/urandom, a folder listing: not something an output could replace
+            role = role or "file read while loading the inputs"
             rows.append((p, self._ROLE_NAMES.get(role, role), real, ident))
         return rows
 
@@ -250,7 +253,7 @@ class OutputSet:
         real, ident, st = _identity(given)
         for p, role, ireal, iident in self._input_table():
             if real == ireal or (ident is not None and ident == iident):
-                how = "" if real == os.path.realpath(given) and str(given) == p else f" ({p})"
+                how = "" if str(given) == p else f" ({p})"
                 self._refuse(flag, given, f"an output path that is not one of the inputs of `{self.command}` "
                              f"(it is the {role}{how}; an output never replaces an input)")
         for other in self._outputs.values():
@@ -261,6 +264,8 @@ class OutputSet:
                 self._refuse(flag, given, f"a path different from {other.flag} (two outputs cannot share one file)")
         if st is not None and not stat.S_ISREG(st.st_mode):
             self._refuse(flag, given, f"a regular file (it is {_kind(st)}; it would not be replaced)")
+        if st is not None and not os.access(real, os.W_OK):
+            self._refuse(flag, given, "a file this user may write (it is read-only; it would not be replaced)")
         folder = os.path.dirname(real) or "."
         if not os.path.isdir(folder):
             self._refuse(flag, given, "a path in an existing folder")
@@ -449,13 +454,16 @@ class OutputSet:
 
 # Longest a forked writer may take (write_with(..., isolated=True)) before it is killed and the output counts as
 # not written.
-WRITE_TIME_LIMIT_S = float(os.environ.get("RECONSTRUCT_WRITE_TIME_LIMIT_S", "600"))
+WRITE_TIME_LIMIT_S = float(os.environ.get("RECONSTRUCT_WRITE_TIME_LIMIT_S", "120"))
 
 
 def run_isolated(fn: Callable[[str], None], path: str, time_limit: float | None = None) -> None:
     """Run ``fn(path)`` in a forked child (it shares our memory, nothing is pickled) and wait at most
     ``time_limit`` seconds. The child's failure comes back as WriteFailed with its one-line reason; a child that
-    does not finish is killed. An interrupt of the parent kills the child too. Without fork: in this process."""
+    does not finish is killed. An interrupt of the parent kills the child too. Without fork: in this process.
+
+    ``fn`` should only write what the parent computed: it must not start numba's parallel kernels (GNU OpenMP
+    threads do not survive a fork; the time limit would end such a child)."""
     if not hasattr(os, "fork"):
         fn(path)
         return
@@ -518,8 +526,10 @@ def run_isolated(fn: Callable[[str], None], path: str, time_limit: float | None 
     msg = b"".join(chunks).decode("utf-8", "replace")
     if code == 1:
         raise WriteFailed(msg)
+    if code == 2:  # not an I/O failure: a bug in the writer, reported as one (exit 70)
+        raise RuntimeError(f"the writer failed in its child process: {msg}")
     if code != 0:
-        raise WriteFailed(f"the writer failed ({msg or f'exit status {code}'})")
+        raise WriteFailed(f"the writer was ended by signal {-code}" if code < 0 else f"the writer exited with {code}")
 
 
 def temporary_beside(path) -> str:

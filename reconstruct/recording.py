@@ -24,7 +24,11 @@ os.environ.setdefault("RERUN_TELEMETRY_ENABLED", "false")
 os.environ.setdefault("RUST_LOG", "off")
 
 # Seconds the writer thread may take to get the last bytes to the file before the write counts as failed.
-FLUSH_TIMEOUT_S = float(os.environ.get("RECONSTRUCT_RRD_FLUSH_TIMEOUT_S", "60"))
+FLUSH_TIMEOUT_S = float(os.environ.get("RECONSTRUCT_RRD_FLUSH_TIMEOUT_S", "30"))
+
+# Streams whose writer failed or stalled. Dropping one joins rerun's writer thread, which on a full disk may never
+# return, so they are kept (the forked writer of a command leaves with os._exit and never drops them).
+_STUCK: list = []
 
 
 def _reason(path, rerun_message: str) -> str:
@@ -53,7 +57,8 @@ def _close(rr, rec, path) -> str | None:
         except Exception as exc:
             problem = str(exc) or type(exc).__name__
     else:
-        # the writer is stuck or gone: do not let rerun's exit handler wait for it again
+        # the writer is stuck or gone: neither rerun's exit handler nor a drop may wait for it again
+        _STUCK.append(rec)
         try:
             rr.unregister_shutdown()
         except Exception:

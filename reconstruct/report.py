@@ -72,14 +72,19 @@ def _umask() -> int:
 
 
 def atomic_write_text(path, text: str) -> None:
-    """Write a whole file or nothing: a temp file in the same folder, then rename.
+    """Write a whole file or nothing: a temp file in the same folder, then rename (single-file exports such as
+    the TUI's; a command's outputs go through reconstruct.outputs.OutputSet).
 
-    mkstemp makes the file private (0600); give it the permissions a plain open() would.
+    mkstemp makes the file private (0600); give it the permissions the file had, or a plain open() would give.
     """
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.", suffix=".tmp")
     try:
-        os.fchmod(fd, 0o666 & ~_umask())
+        try:
+            mode = os.stat(path).st_mode & 0o7777
+        except FileNotFoundError:
+            mode = 0o666 & ~_umask()
+        os.fchmod(fd, mode)
         with os.fdopen(fd, "w", newline="") as fh:
             fh.write(text)
         os.replace(tmp, path)

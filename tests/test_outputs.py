@@ -441,12 +441,14 @@ def ro_disk(tmp_path):
 
 
 def test_a_full_disk_gives_one_line_and_no_hang(work, small_disk):
-    """The reproduction of issue 15: solve --rrd on a nearly full file system hung and left its temporary."""
+    """The reproduction of issue 15: solve --rrd on a nearly full file system hung and left its temporary
+    (rerun's writer sometimes stalls there instead of failing: then the flush limit, shortened here, ends it)."""
+    env = dict(os.environ, CI="true", RECONSTRUCT_RRD_FLUSH_TIMEOUT_S="5", RECONSTRUCT_WRITE_TIME_LIMIT_S="60")
     t0 = time.monotonic()
     r = subprocess.run([str(RECON), "solve", CASE, *FAST, "--report", small_disk / "r.md",
-                        "--rrd", small_disk / "x.rrd"], cwd=work, capture_output=True, text=True, timeout=180,
-                       env=dict(os.environ, CI="true"))
-    assert time.monotonic() - t0 < 150
+                        "--rrd", small_disk / "x.rrd"], cwd=work, capture_output=True, text=True, timeout=150,
+                       env=env)
+    assert time.monotonic() - t0 < 120
     assert r.returncode == 2, r.stderr
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "cannot write --rrd" in lines[0] and "No space left on device" in lines[0], r.stderr
@@ -478,13 +480,20 @@ def test_a_read_only_folder_is_refused_before_any_work(work, no_work, capsys):
         os.chmod(d, 0o755)
 
 
-def test_the_recording_writer_reports_a_full_disk(small_disk):
-    from reconstruct.recording import recording_into
+def test_the_recording_writer_reports_a_full_disk(small_disk, monkeypatch):
+    """rerun only says its writer stopped; the one line says why (through the forked writer, as commands do)."""
     import numpy as np
-    with pytest.raises(outputs.WriteFailed, match="No space left on device"):
-        with recording_into(small_disk / "x.rrd") as (rr, rec):
+    from reconstruct import recording
+    monkeypatch.setattr(recording, "FLUSH_TIMEOUT_S", 5.0)
+
+    def write(path):
+        with recording.recording_into(path) as (rr, rec):
             for i in range(3000):
                 rec.log(f"p/{i}", rr.Points3D(np.random.default_rng(i).random((100, 3))), static=True)
+    t0 = time.monotonic()
+    with pytest.raises(outputs.WriteFailed, match="No space left on device"):
+        outputs.run_isolated(write, str(small_disk / "x.rrd"), time_limit=60)
+    assert time.monotonic() - t0 < 60
 
 
 def test_a_hung_writer_is_killed_at_its_time_limit(tmp_path):
@@ -497,6 +506,23 @@ def test_a_hung_writer_is_killed_at_its_time_limit(tmp_path):
     assert time.monotonic() - t0 < 10
     with pytest.raises(ChildProcessError):   # the child was reaped, none is left behind
         os.waitpid(-1, os.WNOHANG)
+
+
+def test_a_bug_in_an_isolated_writer_is_reported_as_a_bug(tmp_path):
+    def buggy(path):
+        raise TypeError("a bug")
+    with pytest.raises(RuntimeError, match="TypeError: a bug"):
+        outputs.run_isolated(buggy, str(tmp_path / "x"), time_limit=30)
+
+
+def test_a_read_only_target_file_is_not_replaced(work, no_work, capsys):
+    if os.geteuid() == 0:
+        pytest.skip("running as root: a file's write permission is not enforced")
+    (work / "r.md").write_text("keep")
+    os.chmod(work / "r.md", 0o444)
+    assert run("solve", CASE, *FAST, "--report", "r.md") == 2
+    assert "read-only" in capsys.readouterr().err
+    assert (work / "r.md").read_text() == "keep"
 
 
 def test_an_isolated_writer_reports_its_os_error(tmp_path):
@@ -514,6 +540,9 @@ def test_single_file_writers_still_work(tmp_path):
     from reconstruct.report import atomic_write_text
     atomic_write_text(tmp_path / "a.txt", "hello")
     assert (tmp_path / "a.txt").read_text() == "hello"
+    os.chmod(tmp_path / "a.txt", 0o640)
+    atomic_write_text(tmp_path / "a.txt", "again")          # an export over an existing file keeps its mode
+    assert stat.S_IMODE(os.stat(tmp_path / "a.txt").st_mode) == 0o640
     with atomic_recording(tmp_path / "a.rrd") as (rr, rec):
         rec.log("report", rr.TextDocument("x"), static=True)
     assert "/report" in entity_paths(tmp_path / "a.rrd")
