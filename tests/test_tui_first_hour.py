@@ -552,6 +552,62 @@ def test_no_terminal_says_so_and_exits_2():
     assert res.returncode == 2 and "needs a terminal" in res.stderr and "\x1b" not in res.stdout
 
 
+def _tui_in_a_pty(stdin_tty: bool, keys: bytes = b"", wait_for: bytes = b"case is complete", timeout=90):
+    """Run `python -m reconstruct.tui.app CASE` with stderr (where Textual draws) on a pseudo-terminal of 80×24,
+    stdin on it too or not, stdout a pipe; type ``keys`` once ``wait_for`` has been drawn."""
+    import fcntl
+    import os
+    import pty
+    import struct
+    import termios
+    import threading
+    import time
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 80, 0, 0))
+    proc = subprocess.Popen([sys.executable, "-m", "reconstruct.tui.app", str(CASE)],
+                            stdin=slave if stdin_tty else subprocess.DEVNULL, stdout=subprocess.PIPE,
+                            stderr=slave, start_new_session=True)
+    os.close(slave)
+    seen = bytearray()
+
+    def drain():
+        while True:
+            try:
+                chunk = os.read(master, 65536)
+            except OSError:
+                return
+            if not chunk:
+                return
+            seen.extend(chunk)
+    reader = threading.Thread(target=drain, daemon=True)
+    reader.start()
+    try:
+        if keys:
+            end = time.monotonic() + timeout
+            while wait_for not in bytes(seen) and time.monotonic() < end and proc.poll() is None:
+                time.sleep(0.2)
+            assert wait_for in bytes(seen), bytes(seen)[-2000:]
+            os.write(master, keys)
+        out, _ = proc.communicate(timeout=timeout)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        os.close(master)
+    return proc.returncode, out, bytes(seen)
+
+
+def test_stdin_not_a_terminal_is_refused_even_with_a_terminal_to_draw_on():
+    rc, out, seen = _tui_in_a_pty(stdin_tty=False)
+    assert rc == 2 and b"stdin is not a terminal" in seen and out == b""
+
+
+def test_in_a_terminal_it_starts_and_quits_with_exit_0():
+    rc, out, seen = _tui_in_a_pty(stdin_tty=True, keys=b"\x11")          # ctrl+q
+    assert rc == 0 and b"F2 Case" in seen
+    assert out == b""                                                    # stdout stays free of escape codes
+
+
 def test_a_tui_that_cannot_start_exits_70(monkeypatch, capsys):
     monkeypatch.setattr(ReconstructApp, "CSS_PATH", "no-such-stylesheet.tcss")
     assert tui_app.run(None, headless=True) == 70

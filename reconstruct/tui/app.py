@@ -230,10 +230,14 @@ class ReconstructApp(App):
 
 
 def needs_terminal() -> str | None:
-    """Why the TUI cannot run here (stdin or stdout is not a terminal), or None."""
-    if not (sys.stdin.isatty() and sys.stdout.isatty()):
-        return ("reconstruct tui needs a terminal (stdin and stdout are not both a terminal); for scripts use "
-                "the commands: reconstruct solve / simulate / diagnose")
+    """Why the TUI cannot run here, or None. Textual reads keys from stdin and draws on stderr (stdout stays free,
+    so `reconstruct tui > file` works): both must be a terminal, else it would write escape codes into a pipe or
+    file and wait for keys that never come."""
+    streams = {"stdin": sys.stdin, "stderr": sys.__stderr__}
+    bad = [name for name, s in streams.items() if s is None or not s.isatty()]
+    if bad:
+        return (f"reconstruct tui needs a terminal ({' and '.join(bad)} {'is' if len(bad) == 1 else 'are'} not a "
+                "terminal); for scripts use the commands: reconstruct solve / simulate / diagnose")
     return None
 
 
