@@ -1,8 +1,8 @@
 """`reconstruct tui [FILE]`: the Textual application (wired into cli.py by `register(app)`).
 
-Exit codes: 0 after quitting; 2 a file argument that is not a file, or no terminal to draw on (stdin/stdout
-redirected: the escape codes would go into the pipe); 70 the application could not start or stopped on an
-internal error.
+Exit codes: 0 after quitting; 2 a file argument that is not a file, or no terminal (stdin or stderr, where
+Textual draws, redirected: the escape codes would go into the pipe); 70 the application could not start or stopped
+on an internal error.
 """
 
 from __future__ import annotations
