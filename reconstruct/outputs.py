@@ -31,9 +31,10 @@ import signal
 import stat
 import sys
 import tempfile
+from collections.abc import Callable, Iterable
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Callable, Iterable
+from typing import ClassVar
 
 from .errors import InputError
 
@@ -170,7 +171,7 @@ def _write_all(fd: int, data: bytes) -> None:
 
 
 class _Output:
-    __slots__ = ("flag", "given", "target", "text", "tmp", "stdout_text", "mode", "owner")
+    __slots__ = ("flag", "given", "mode", "owner", "stdout_text", "target", "text", "tmp")
 
     def __init__(self, flag, given, target, text):
         self.flag, self.given, self.target, self.text = flag, given, target, text
@@ -198,7 +199,7 @@ class OutputSet:
         _listen(self._read)
 
     # -- context manager: whatever happens inside, nothing half-written stays -------------------------------
-    def __enter__(self) -> "OutputSet":
+    def __enter__(self) -> OutputSet:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> bool:
@@ -226,7 +227,7 @@ class OutputSet:
         """True when some output goes to stdout (the command should then print nothing else there)."""
         return any(o.target == STDOUT for o in self._outputs.values())
 
-    _ROLE_NAMES = {"shot": "shot file", "session": "session file", "observations": "observations CSV",
+    _ROLE_NAMES: ClassVar[dict[str, str]] = {"shot": "shot file", "session": "session file", "observations": "observations CSV",
                    "case": "case file"}
 
     def _input_table(self) -> list[tuple[str, str, str, tuple | None]]:

@@ -15,7 +15,6 @@ import shutil
 import signal
 import stat
 import subprocess
-import sys
 import textwrap
 import time
 from pathlib import Path
@@ -313,7 +312,7 @@ def test_a_failing_rename_in_the_commit_is_undone(work, capsys, monkeypatch):
 
 
 def test_a_failing_recording_leaves_nothing_new(work, capsys, monkeypatch):
-    import reconstruct.recording as recording
+    from reconstruct import recording
 
     def broken(path, *a, **k):
         Path(path).write_bytes(b"partial")
@@ -371,7 +370,7 @@ def _interrupt(work, script, sig, args):
             assert time.monotonic() - t0 < 120, "the write phase was never reached"
             time.sleep(0.05)
         p.send_signal(sig)
-        out, err = p.communicate(timeout=60)
+        _, err = p.communicate(timeout=60)
     finally:
         if p.poll() is None:
             p.kill()
@@ -483,6 +482,7 @@ def test_a_read_only_folder_is_refused_before_any_work(work, no_work, capsys):
 def test_the_recording_writer_reports_a_full_disk(small_disk, monkeypatch):
     """rerun only says its writer stopped; the one line says why (through the forked writer, as commands do)."""
     import numpy as np
+
     from reconstruct import recording
     monkeypatch.setattr(recording, "FLUSH_TIMEOUT_S", 5.0)
 
