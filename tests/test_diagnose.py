@@ -171,7 +171,7 @@ def test_cli_bad_session_exits_2_without_output(tmp_path, csv):
     r = CliRunner().invoke(_app(), ["diagnose", str(tmp_path / "s.toml"), "--json", "--report", str(tmp_path / "r.md"),
                                     "--model-file-out", str(tmp_path / "m.toml")])
     assert r.exit_code == 2
-    assert r.stdout == ""
+    assert set(json.loads(r.stdout)) == {"error"}  # with --json stdout holds only the error object
     assert "o.csv" in r.stderr
     assert not (tmp_path / "r.md").exists() and not (tmp_path / "m.toml").exists()
 

@@ -297,7 +297,8 @@ def test_bad_input_message_and_no_output(tmp_path):
                                        "--samples-out", str(outs[2])])
     assert r.exit_code == 2
     assert "bad.toml" in r.stderr and "evidence[0].width" in r.stderr
-    assert r.stdout == ""
+    err = json.loads(r.stdout)["error"]  # with --json stdout holds only the error object
+    assert err["field"].endswith("evidence[0].width") and err["kind"] == "input"
     assert not any(p.exists() for p in outs)
     assert case.read_bytes() == before
     r = CliRunner().invoke(cli_app(), ["solve", str(CASES / "roof-shooter-into-ground.toml"), "--model", "7dof"])
