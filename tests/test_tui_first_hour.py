@@ -291,6 +291,13 @@ def test_80x24_footer_ids_and_fitted_values_fit(tmp_path):
             await pilot.pause()
             for item, e in zip(case.query_one("#ev-list", ListView).children, app.doc["evidence"], strict=True):
                 assert item.query_one("Label").region.width >= len(e["id"])
+            long_id = "entry-hole-interior-door"                  # wider than the list: wraps, whole
+            await type_into(pilot, case.query_one("#f-evidence-0--id", Field), long_id)
+            assert app.doc["evidence"][0]["id"] == long_id
+            lab = case.query_one("#ev-list", ListView).children[0].query_one("Label")
+            side = case.query_one("#ev-side").region
+            assert lab.region.right <= side.right and lab.region.width * lab.region.height >= len(long_id)
+            assert str(lab.render()) == long_id
             # the longest bullet id in the Simulate form
             longest = max(adapters.bullet_rows(), key=lambda r: len(r["id"]))["id"]
             await pilot.press("f4")

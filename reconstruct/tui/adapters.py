@@ -1,8 +1,8 @@
 """The thin layer between the TUI and the library: every computation the TUI shows goes through here.
 
-Each function calls the same library functions as the CLI. Where a library module is still being written (the
-inverse solver, the diagnosis), the adapter looks for it at call time and says plainly when it is missing, so the
-screens need no change when it lands.
+Each function calls the same library functions as the CLI: files are opened with the CLI's loaders
+(scene.load_case, observations.load_session, shot.load_shot), cases solved with inverse.solve, reports, recordings
+and provenance made as `reconstruct solve` and `reconstruct diagnose` make them.
 """
 
 from __future__ import annotations

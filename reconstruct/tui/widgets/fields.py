@@ -96,10 +96,6 @@ class Field(Vertical):
         self.query_one(".field-error", Static).update(f"⚠ {err}" if err else "")
         self.post_message(FieldChanged(self, self.key, val, err))
 
-    def on_input_submitted(self, event: Input.Submitted) -> None:
-        event.stop()
-        self.screen.focus_next()
-
 
 def _hint(kind: str) -> str:
     return {
