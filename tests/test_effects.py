@@ -108,7 +108,7 @@ parameters = { dv = "-10 m/s" }
 [[effects]]
 name = "velocity_unit_slip"
 target = "mv"
-factor = 1.0
+factor = 0.3048
 """
     f = tmp_path / "m.toml"
     f.write_text(text)
@@ -118,12 +118,16 @@ factor = 1.0
                            "launch": {"muzzle_velocity": "800 m/s", "quadrant_elevation": "0.3 deg"},
                            "model": {"ranges": ["400 m"], "max_range": "600 m"}}, "t")
     s2, notes = apply_to_shot(shot, ext)
-    assert s2.launch.muzzle_velocity == pytest.approx(790.0) and s2.wind.cross == pytest.approx(2.5)
+    # the offset is applied to the stated value, then the unit slip: (800 - 10) ft/s read as m/s
+    assert s2.launch.muzzle_velocity == pytest.approx(790.0 * 0.3048) and s2.wind.cross == pytest.approx(2.5)
     ref = shot_from_dict({"bullet": "litz-308-175-smk-g7", "wind": {"cross": "2.5 m/s"},
-                          "launch": {"muzzle_velocity": "790 m/s", "quadrant_elevation": "0.3 deg"},
+                          "launch": {"muzzle_velocity": "240.792 m/s", "quadrant_elevation": "0.3 deg"},
                           "model": {"ranges": ["400 m"], "max_range": "600 m"}}, "t")
     a, b = simulate_with_model(shot, ext), simulate(ref)
     assert a.pos[-1] == pytest.approx(b.pos[-1], abs=1e-4)
+    f.write_text(text.replace("factor = 0.3048", "factor = 1.0"))  # not a unit slip the catalogue knows
+    with pytest.raises(Exception, match="effects\\[2\\].factor"):
+        read_model_file(f)
     f.write_text(text.replace("crosswind", "wind_of_change"))
     with pytest.raises(Exception, match="effects\\[0\\].name"):
         read_model_file(f)
