@@ -291,6 +291,30 @@ def test_a_failing_second_write_leaves_nothing_new(work, capsys, monkeypatch):
     assert leftovers(work) == []
 
 
+@pytest.mark.parametrize("code", [errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EIO])
+def test_every_write_error_is_one_line_and_exit_2(work, capsys, monkeypatch, code):
+    def fails(fd, data):
+        raise OSError(code, os.strerror(code))
+    monkeypatch.setattr(outputs, "_write_all", fails)
+    assert run("simulate", SHOT, "--csv", "x.csv", "--json") == 2
+    cap = capsys.readouterr()
+    lines = cap.err.strip().splitlines()
+    assert len(lines) == 1 and f"({errno.errorcode[code]})" in lines[0] and "cannot write --csv x.csv" in lines[0]
+    assert '"error"' in cap.out and '"exit_code": 2' in cap.out      # --json: the error object, no result
+    assert not (work / "x.csv").exists() and leftovers(work) == []
+
+
+def test_a_temporary_that_cannot_be_created_is_one_line(work, capsys, monkeypatch):
+    import tempfile
+
+    def erofs(*a, **k):
+        raise OSError(errno.EROFS, os.strerror(errno.EROFS))
+    monkeypatch.setattr(tempfile, "mkstemp", erofs)
+    assert run("firing-table", SHOT, "--csv", "ft.csv") == 2
+    assert "Read-only file system (EROFS)" in capsys.readouterr().err
+    assert not (work / "ft.csv").exists()
+
+
 def test_a_failing_rename_in_the_commit_is_undone(work, capsys, monkeypatch):
     (work / "r.md").write_text("previous report")
     real = os.replace
