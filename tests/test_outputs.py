@@ -574,3 +574,36 @@ def test_single_file_writers_still_work(tmp_path):
         with atomic_recording(tmp_path / "b.rrd") as (rr, rec):
             raise RuntimeError("a failing writer")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.rrd", "a.txt"]
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# the loaders list every file they read (provenance), and every such file is protected
+# ---------------------------------------------------------------------------------------------------------------
+def test_the_loaders_list_bullet_profile_and_observation_files(work):
+    from reconstruct import bullets
+    from reconstruct.observations import load_session
+    from reconstruct.scene import load_case
+    from reconstruct.shot import load_shot
+    bullet_file = str(bullets.entry_path("litz-308-175-smk-g7"))
+    ses = load_session(work / SESSION)
+    assert str(work / OBS) in ses.inputs and bullet_file in ses.inputs
+    assert bullet_file in load_case(work / CASE).inputs
+    shutil.copy(CASES / "data" / "radiosonde_example.csv", work / "sonde.csv")
+    text = (work / SHOT).read_text()
+    start = text.index("[atmosphere]")
+    end = text.index("\n[", start + 1)
+    (work / "p.toml").write_text(text[:start] + '[atmosphere]\nmodel = "profile"\nprofile = "sonde.csv"\n' + text[end:])
+    inputs = load_shot(work / "p.toml").inputs
+    assert inputs[str(work / "sonde.csv")] == "atmosphere profile"
+
+
+def test_an_atmosphere_profile_is_an_input_of_firing_table(work, no_work, capsys):
+    shutil.copy(CASES / "data" / "radiosonde_example.csv", work / "sonde.csv")
+    text = (work / SHOT).read_text()
+    start = text.index("[atmosphere]")
+    end = text.index("\n[", start + 1)
+    (work / "p.toml").write_text(text[:start] + '[atmosphere]\nmodel = "profile"\nprofile = "sonde.csv"\n' + text[end:])
+    h = sha(work / "sonde.csv")
+    assert run("firing-table", "p.toml", "--csv", "sonde.csv") == 2
+    assert "atmosphere profile" in capsys.readouterr().err
+    assert sha(work / "sonde.csv") == h
