@@ -50,6 +50,8 @@ def run_diagnose(session_file: Path, *, json_out=False, rrd=None, report=None, m
         outs.add("--model-file-out", model_file_out, text=True)
         say = (lambda m: None) if quiet else (lambda m: _err(m))
         res = diagnose(ses, effects=eff, threshold=threshold, loso=not no_loso, progress=say)
+        # the inputs' plausible-but-unusual values (limits.py) first, then the verdict's own caveats
+        res["warnings"] = list(getattr(ses, "warnings", [])) + list(res.get("warnings", []))
         res["provenance"] = rep.provenance(list(ses.inputs), seed=None, command=command, settings={
             "model": res["session"]["model"], "integrator": "rk4", "dt_s": res["session"]["integration_step_s"],
             "threshold_delta_bic": threshold, "effects": eff or "all", "leave_one_shot_out": not no_loso})

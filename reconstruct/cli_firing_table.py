@@ -61,6 +61,9 @@ def firing_table(
         outs.abort()
         _fail(exc, json_out)
     table["notes"] = list(table.get("notes", [])) + ext_notes
+    table["warnings"] = list(getattr(shot, "warnings", []))   # plausible-but-unusual inputs (limits.py)
+    for w in table["warnings"]:
+        cli_common.say_warning(w)
     table["projectile"] = {"name": shot.projectile.name, "id": shot.projectile.id}
     table["launch"] = {"muzzle_velocity_mps": shot.launch.muzzle_velocity}
     table["atmosphere"] = shot.atmosphere.describe() if hasattr(shot.atmosphere, "describe") else str(shot.atmosphere)
