@@ -521,6 +521,27 @@ def test_opening_a_broken_file_later_keeps_the_current_case(tmp_path):
     run(go())
 
 
+def test_a_broken_bullet_database_is_a_message_not_a_crash(monkeypatch):
+    from reconstruct.errors import InputError
+
+    def broken():
+        raise InputError("bullets_db/x.toml", "sources[0]", "a table with citation", "text")
+    monkeypatch.setattr(adapters, "bullet_rows", broken)
+
+    async def go():
+        app = ReconstructApp(CASE)
+        async with app.run_test(size=SMALL) as pilot:
+            await pilot.pause()
+            app.screen.query_one("#case-tabs").active = "tab-projectile"
+            await pilot.pause()
+            await pilot.press("ctrl+b")
+            await pilot.pause()
+            assert app.screen.query_one("#bullet-table", DataTable).row_count == 0
+            assert any("sources[0]" in str(n.message) for n in app._notifications)
+        assert not app.return_code
+    run(go())
+
+
 # ------------------------------------------------------------------------------------------------------------
 # a list muzzle_velocity is refused as by the CLI (S15)
 # ------------------------------------------------------------------------------------------------------------

@@ -66,7 +66,7 @@ class ReconstructApp(App):
         if self._initial_path is not None:
             try:
                 self.current = self._load(self._initial_path)
-            except InputError as exc:
+            except (InputError, OSError) as exc:     # OSError: e.g. a file without read permission
                 self._load_error = str(exc)
                 self.current = adapters.kind_screen(self._initial_path)
                 self.failed_open = (self._initial_path, str(exc), self.current)
@@ -131,7 +131,7 @@ class ReconstructApp(App):
     def open_path(self, path: Path) -> None:
         try:
             target = self._load(path)
-        except InputError as exc:
+        except (InputError, OSError) as exc:
             self.show_load_error(path, str(exc), back="Back")
             return
         self.failed_open = None
@@ -204,8 +204,8 @@ class ReconstructApp(App):
         """Enter in a form field moves on to the next one (elsewhere Enter keeps its own meaning)."""
         from .widgets.fields import Field
         w = self.focused
-        if not isinstance(w, Input) or not isinstance(w.parent.parent if w.parent else None, Field):
-            raise SkipAction()
+        if not isinstance(w, Input) or not any(isinstance(a, Field) for a in w.ancestors):
+            raise SkipAction()           # a dialog's input, a table, a button: Enter is theirs
         self.screen.focus_next()
 
     # -- the Case screen's projectile, followed by the Simulate screen -------------------------------------------

@@ -11,6 +11,7 @@ from textual.screen import ModalScreen
 from textual.widgets import Button, DataTable, Input, Label, OptionList, Static
 from textual.widgets.option_list import Option
 
+from ...errors import InputError
 from .. import adapters
 
 
@@ -171,7 +172,11 @@ class BulletTable(Vertical):
         yield DataTable(id="bullet-table", cursor_type="row", zebra_stripes=True)
 
     def on_mount(self) -> None:
-        self.rows = adapters.bullet_rows()
+        try:
+            self.rows = adapters.bullet_rows()
+        except InputError as exc:        # a broken bullet database: say so, the rest of the app goes on
+            self.rows = []
+            self.app.notify(str(exc), severity="error", title="Bullet database", timeout=12)
         t = self.query_one(DataTable)
         t.add_columns("id", "calibre", "gr", "BC")
         self._fill(self.rows)
