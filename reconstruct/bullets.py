@@ -481,7 +481,20 @@ def summary_row(bullet_id: str) -> dict:
         "twist_in": (p.twist / 0.0254) if p.twist else None,
         "sectional_density_lb_in2": p.sectional_density,
         "file": str(entry_path(bullet_id)),
+        "category": category(d, p.diameter),
     })
+
+
+# Small arms end below 20 mm: the usual boundary between small-arms and cannon/artillery calibres.
+ARTILLERY_MIN_DIAMETER_M = 0.020
+CATEGORIES = ("small arms", "artillery", "rocket")
+
+
+def category(entry: dict, diameter_m: float) -> str:
+    """'small arms', 'artillery' or 'rocket' — how a bullet picker groups the database."""
+    if entry.get("kind") == "rocket":
+        return "rocket"
+    return "artillery" if diameter_m >= ARTILLERY_MIN_DIAMETER_M else "small arms"
 
 
 # ---- `reconstruct bullets check` -----------------------------------------------------------------------------------

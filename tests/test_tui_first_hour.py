@@ -345,7 +345,8 @@ def test_80x24_bullet_tables_fit():
                 t = app.screen.query_one("#bullet-table", DataTable)
                 widths = sum(c.get_render_width(t) for c in t.columns.values())
                 assert widths <= t.scrollable_content_region.width, (where, widths, t.scrollable_content_region)
-                assert t.row_count == len(adapters.bullet_rows())
+                rows = adapters.bullet_rows()  # plus one heading row per group (small arms, artillery, rocket)
+                assert t.row_count == len(rows) + len({r['category'] for r in rows})
                 for r in range(t.row_count):       # every id and BC whole
                     row = [str(c) for c in t.get_row_at(r)]
                     assert all(len(c) <= col.content_width for c, col in zip(row, t.columns.values(),

@@ -16,6 +16,7 @@ from typing import Callable
 
 import numpy as np
 
+from ..bullets import CATEGORIES as BULLET_CATEGORIES  # the picker's group order
 from ..errors import InputError
 
 # --------------------------------------------------------------------------------------------------------------
@@ -327,6 +328,8 @@ def format_field(value, kind: str) -> str:
 # --------------------------------------------------------------------------------------------------------------
 # Bullets
 # --------------------------------------------------------------------------------------------------------------
+
+
 def bullet_rows() -> list[dict]:
     from .. import bullets
     rows = []

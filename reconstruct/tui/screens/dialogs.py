@@ -156,10 +156,13 @@ class OpenFile(ModalScreen[Path | None]):
         self.dismiss(None)
 
 
-class BulletTable(Vertical):
-    select_current = True
+GROUP_KEY = "group:"  # row key of a heading row in the bullet table
 
+
+class BulletTable(Vertical):
     """Search box + table over bullets_db; Enter on a row selects the bullet (posts DataTable.RowSelected)."""
+
+    select_current = True
 
     DEFAULT_CSS = """
     BulletTable { height: 1fr; }
@@ -193,8 +196,21 @@ class BulletTable(Vertical):
     def _fill(self, rows) -> None:
         t = self.query_one(DataTable)
         t.clear()
-        for r in rows:
+        # small arms first, then artillery, then rockets, each under a heading row (headings cannot be selected):
+        # a picker for a crime scene should not mix pistol bullets with a 105 mm shell
+        order = {c: k for k, c in enumerate(adapters.BULLET_CATEGORIES)}
+        group = None
+        for r in sorted(rows, key=lambda r: (order.get(r.get("category"), 9), r["id"])):
+            if r.get("category") != group:
+                group = r.get("category")
+                t.add_row(f"── {group} ──", "", "", "", key=GROUP_KEY + str(group))
             t.add_row(r["id"], str(r["calibre"]), f"{r['mass_gr']:.0f}", adapters.short_bc(r), key=r["id"])
+        if t.row_count > 1:
+            t.move_cursor(row=1)   # on the first bullet, not on its heading
+
+    def on_data_table_row_selected(self, event: DataTable.RowSelected) -> None:
+        if str(event.row_key.value).startswith(GROUP_KEY):   # a heading, not a bullet
+            event.stop()
 
     def on_input_changed(self, event: Input.Changed) -> None:
         if event.input.id == "bullet-search":
