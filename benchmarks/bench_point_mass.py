@@ -35,7 +35,7 @@ def reference():
     """Tight-tolerance DOPRI5 on the numpy integrator (steps capped at 2 ms)."""
     p = bullets.load("litz-308-175-smk-g7")
     model = PointMass(p, StandardAtmosphere())
-    ev = [Event(f"x{x}", (lambda x: lambda t, y, i: y[:, 0] - x)(x), direction=1) for x in STATIONS]
+    ev = [Event(f"x{x}", lambda t, y, i, x=x: y[:, 0] - x, direction=1) for x in STATIONS]
     ev.append(Event("end", lambda t, y, i: y[:, 0] - 1001.0, terminal=True, direction=1))
     sol = integrate(model, 0.0, initial_state(MV, 0.0), 5.0, method="dopri5", rtol=1e-12, atol=1e-12,
                     max_step=0.002, events=ev)
@@ -79,12 +79,12 @@ def main():
     for N in (1, 1000, 100_000):
         y0 = initial_state(MV, 0.0, N)
         if fast.available():
-            dt = timeit(lambda: fast.crossings(p, atm, y0, STATIONS, dt=0.015), 3 if N > 1000 else 30)
+            dt = timeit(lambda y0=y0: fast.crossings(p, atm, y0, STATIONS, dt=0.015), 3 if N > 1000 else 30)
             print(f"{'reconstruct compiled RK4 15 ms':42s} {N:7d} {dt * 1e3:8.3f}ms {N / dt:11.0f}")
         if N <= 1000:
             model = PointMass(p, atm)
             ev = [Event("end", lambda t, y, i: y[:, 0] - 1000.0, terminal=True, direction=1)]
-            dt = timeit(lambda: integrate(model, 0.0, y0, 5.0, method="rk4", dt=0.015, events=ev), 3)
+            dt = timeit(lambda model=model, y0=y0, ev=ev: integrate(model, 0.0, y0, 5.0, method="rk4", dt=0.015, events=ev), 3)
             print(f"{'reconstruct numpy RK4 15 ms':42s} {N:7d} {dt * 1e3:8.3f}ms {N / dt:11.0f}")
     pr = peer()
     if pr is not None:

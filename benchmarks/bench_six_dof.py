@@ -30,13 +30,13 @@ print("step study (muzzle yaw rate 25 rad/s, 1000 m):")
 print(f"{'steps/cycle':>11s} {'dt us':>7s} {'ms':>7s} {'drop m':>10s} {'drift m':>9s} {'1st max yaw':>11s} {'yaw@1000m':>9s}")
 for spc in (10, 20, 25, 40, 80, 160):
     tr = S.simulate_6dof(shot, A, muzzle_yaw_rate=(25.0, 0.0), steps_per_cycle=spc)
-    ms = best(lambda: S.simulate_6dof(shot, A, muzzle_yaw_rate=(25.0, 0.0), steps_per_cycle=spc), 3) * 1e3
+    ms = best(lambda spc=spc: S.simulate_6dof(shot, A, muzzle_yaw_rate=(25.0, 0.0), steps_per_cycle=spc), 3) * 1e3
     s = tr.summary
     print(f"{spc:11g} {s['dt_s'] * 1e6:7.1f} {ms:7.1f} {s['end_y_m']:10.5f} {s['drift_m']:9.5f} "
           f"{s['first_max_yaw_deg']:11.4f} {tr.extra['alpha_total_deg'][-1]:9.4f}")
 
 for spc in (25, 40):
-    t1 = best(lambda: S.simulate_6dof(shot, A, muzzle_yaw_rate=(25.0, 0.0), steps_per_cycle=spc))
+    t1 = best(lambda spc=spc: S.simulate_6dof(shot, A, muzzle_yaw_rate=(25.0, 0.0), steps_per_cycle=spc))
     rng = np.random.default_rng(1)
     N = 1000
     rate = rng.normal(0.0, 25.0, (N, 2))

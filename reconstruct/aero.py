@@ -345,19 +345,6 @@ def from_table(t: dict, source: str | None = None, prefix: str = "aero") -> Aero
         raise InputError(source, f"{prefix}.tables", str(exc), None) from None
 
 
-def load_toml(path) -> AeroSet:
-    """The [aero] table of a TOML file (bullets_db entry or a coefficient file)."""
-    path = Path(path)
-    try:
-        with open(path, "rb") as fh:
-            doc = tomllib.load(fh)
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise InputError(str(path), "(file)", f"a readable TOML file ({exc})", None) from None
-    if "aero" not in doc:
-        raise InputError(str(path), "aero", "an [aero] table with the 6-DOF coefficients", None)
-    return from_table(doc["aero"], str(path))
-
-
 def mccoy_308_168() -> AeroSet:
     """McCoy's 7.62 mm 168 gr Sierra International / M852 set (MEB Example 9.1, App. A), packaged data."""
     text = resources.files("reconstruct.data").joinpath("aero_mccoy_308_168.toml").read_text()

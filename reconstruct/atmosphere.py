@@ -781,7 +781,7 @@ def read_profile_csv(path: str | Path, *, altitude_m: float | None = None, sourc
         cells = [c.strip() for c in next(csv.reader([line]))]
         if len(cells) != len(header):
             raise InputError(src, f"line {n}", f"{len(header)} comma-separated values", line)
-        for name, cell in zip(header, cells):
+        for name, cell in zip(header, cells, strict=False):
             try:
                 x = float(cell)
             except ValueError:

@@ -419,7 +419,7 @@ def projectile_from_table(t: dict, *, source: str | None, base_dir: Path | None 
                 raise InputError(source, f"{prefix}.cd_file", "a readable CSV with columns mach,cd", str(path)) from None
             label = f"Mach/Cd table {path.name}"
         field_cd = f"{prefix}.{kind}"
-        for j, (m_j, c_j) in enumerate(zip(np.asarray(mach, float), np.asarray(cd, float))):
+        for j, (m_j, c_j) in enumerate(zip(np.asarray(mach, float), np.asarray(cd, float), strict=True)):
             if not (math.isfinite(m_j) and 0 <= m_j <= 100):
                 raise InputError(source, field_cd, "Mach numbers between 0 and 100", f"row {j}: mach {m_j:g}")
             if math.isfinite(c_j) and c_j > 0:

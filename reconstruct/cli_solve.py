@@ -34,7 +34,7 @@ def samples_csv(res) -> str:
     if sol:
         m = np.isfinite(sol["e_m"])
         data = [np.asarray(sol[c])[m] for c in cols]
-        for row in zip(*data):
+        for row in zip(*data, strict=True):
             w.writerow([f"{v:.6g}" if isinstance(v, (float, np.floating)) else int(v) for v in row])
     return buf.getvalue()
 

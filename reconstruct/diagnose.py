@@ -68,7 +68,6 @@ STEP_TOLERANCE_SIGMA = 1.0
 def make_context(session: Session, obs: Observations) -> Context:
     vals = obs.values
     comp = obs.compared
-    anchors = np.array([ANCHORS[a] for a in obs.anchor])
     has_time = bool(np.isfinite(vals[:, 0]).any())
     has_x = bool(np.isfinite(vals[:, 1]).any())
     qe = np.array([s.quadrant_elevation for s in session.shots])
@@ -185,7 +184,6 @@ class Evaluator:
         s = self.session
         st = self.setup(configs)
         model = ExtendedPointMass(s.projectile, s.atmosphere, s.wind, s.gravity, st, s.motor)
-        n = st.n
         sh = st.shot
         need_t = self._need_t[sh] - st.t_shift + 2 * self.dt
         need_x = self._need_x[sh] * st.x_scale + 0.5
@@ -669,8 +667,8 @@ def _params_json(fit: Fit, name: str, ctx, ev: Evaluator | None = None) -> tuple
             se = fit.se[off:off + k] if fit.se is not None and len(fit.se) == len(fit.p) else np.full(k, np.nan)
             pl = e.param_list(ctx)
             se_ok = None if not np.all(np.isfinite(se)) else se
-            return ({p.name: float(x) for p, x in zip(pl, v)},
-                    {p.name: (float(s) if np.isfinite(s) else None) for p, s in zip(pl, se)},
+            return ({p.name: float(x) for p, x in zip(pl, v, strict=True)},
+                    {p.name: (float(s) if np.isfinite(s) else None) for p, s in zip(pl, se, strict=True)},
                     {p.name: p.unit for p in pl}, e.sentence(v, se_ok, ctx))
     raise KeyError(name)
 
@@ -756,7 +754,6 @@ def diagnose(session: Session, *, effects: list[str] | None = None, threshold: f
         # significant (the linearisation is good for the small effects left after the first round)
         to_refine = [n for n in cont[:refine_top]
                      if (current.bic - scr[n][0].bic) > 0.3 * threshold]
-        best_lin = scr[order[0]][0].bic if order else math.inf
         for n in order:
             if CATALOGUE[n].discrete:
                 fits[n] = scr[n][0]
@@ -1100,7 +1097,6 @@ def _probe_difference(ev: Evaluator, fa: Fit, fb: Fit) -> str | None:
     except Exception:
         return None
     d = np.abs(P[0] - P[1])
-    sig = np.array([s.sigma.t, np.nan, 1, 1, 1.0])
     best = None
     for i in range(len(rows)):
         x = rows[i]["x_m"]

@@ -26,7 +26,7 @@ def ascii_plot(xs, series: dict, *, width: int = 64, height: int = 14, xlabel: s
     if 0 <= zr < height:
         grid[zr] = ["·"] * width
     for marker, ys in series.values():
-        for x, y in zip(xs, np.asarray(ys, float)):
+        for x, y in zip(xs, np.asarray(ys, float), strict=True):
             if not (np.isfinite(x) and np.isfinite(y)):
                 continue
             c = int(round((x - x0) / (x1 - x0) * (width - 1)))

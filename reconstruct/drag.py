@@ -187,10 +187,5 @@ def read_cd_csv(path) -> tuple[np.ndarray, np.ndarray]:
     return arr[:, 0], arr[:, 1]
 
 
-def drag_force_factor(rho, area, cd, mass):
-    """k = rho S Cd / (2 m): deceleration per speed^2."""
-    return rho * area * cd / (2.0 * mass)
-
-
 def reference_area(diameter_m: float) -> float:
     return math.pi * diameter_m**2 / 4.0

@@ -2,12 +2,13 @@
 
 Each effect is a parameterised extension of the nominal point-mass model (or of the point-mass rocket proxy
 for seed 000's factors) with physical bounds, the signature it leaves in the residuals, and a sentence that
-names the cause in an expert's words. The names are a fixed vocabulary (../shared/DESIGN.md).
+names the cause in an expert's words. The names are a fixed vocabulary (listed in docs/diagnose.md).
 
 The extended model is one derivative function for a batch, :class:`ExtendedPointMass`, whose per-trajectory
 arrays (held in a :class:`Setup`) the effects set: drag and density scales, a Mach tilt of the drag curve, a
 mass scale, a constant wind offset, an earth rotation vector (Coriolis at a fitted latitude), a lateral
-spin-drift acceleration (Litz's t^1.83 law), and for a rocket the thrust, lift and drag factors. Launch-side
+spin-drift acceleration (the yaw-of-repose law a = A g cos(phi) (V0/V) r(M) exp(-t/30 s), r(M) the Mach
+shape of CL_alpha/CM_alpha), and for a rocket the thrust, lift and drag factors. Launch-side
 effects change the initial state (muzzle velocity, elevation, azimuth); observation-side effects change how
 the measured numbers are read (a clock offset, a length or speed unit slip in the CSV).
 
@@ -36,7 +37,6 @@ MRAD = 1e-3
 MOA = math.pi / (180 * 60)
 NATO_MIL = 2 * math.pi / 6400
 DEG = math.pi / 180
-LITZ_EXP = 1.83
 SPIN_DECAY_S = 30.0   # e-folding time of the spin in the spin-drift law (small arms: 20-40 s)
 
 _RATIO = None
@@ -582,8 +582,8 @@ _register(Effect("coriolis", "earth rotation (Coriolis)",
                  start=lambda ctx: [np.array([v]) for v in (math.radians(45), math.radians(-45), 0.0,
                                                             math.radians(75), math.radians(-75))]))
 _register(Effect("spin_drift", "spin drift",
-                 "lateral residuals toward the twist side growing about as t^1.83 (Litz) or faster as the bullet "
-                 "slows, faster than an azimuth error (x) and with a different shape from a crosswind",
+                 "lateral residuals toward the twist side growing faster than linearly in time (about t^1.8 for "
+                 "small arms) as the bullet slows, faster than an azimuth error (x) and with a different shape from a crosswind",
                  [_p("accel_over_g", "", -0.2, 0.2, 2e-4)], apply=_a_spin,
                  sentence=_s_spin, group="spin"))
 _register(Effect("launch_angle_bias", "launch angle bias",
@@ -901,7 +901,6 @@ def hidden_effect_case(effect: str | None, rng: np.random.Generator, *, scenario
     y_start = np.column_stack([y0, 2 * math.pi * mv_true / proj.twist]) if spin is not None else y0  # + spin
     sol = integrate(rhs, 0.0, y_start, t_end, method="dopri5", rtol=1e-10, atol=1e-10, max_step=0.01, record=True)
     rows = []
-    sp = None
     if spin is not None:   # the same shots without the spin term: the true spin drift
         sol0 = integrate(model, 0.0, y0, t_end, method="dopri5", rtol=1e-10, atol=1e-10, max_step=0.01, record=True)
         dz = sol.sample(0, [radar_t[-1]])[0, 2] - sol0.sample(0, [radar_t[-1]])[0, 2]
@@ -992,8 +991,6 @@ def _rocket_case(effect, rng, second=None) -> dict:
             raise ValueError(f"no rocket generator for {e!r}")
     center = float(np.mean(qe))
 
-    class _S:  # a Setup-like holder for the truth (same proxy physics)
-        pass
     st = Setup(S, np.arange(S), np.zeros(S, int), np.full(S, 26.7), qe.copy(), qe.copy(), np.zeros(S),
                np.zeros(S), np.ones(S), np.ones(S), np.zeros(S), 1.0, np.ones(S), np.zeros((S, 3)), np.full(S, np.nan),
                np.zeros(S), np.full(S, setup_vals["thrust_f"]), np.full(S, setup_vals["lift_f"]), np.ones(S),

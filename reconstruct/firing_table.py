@@ -117,7 +117,7 @@ def spec_from_table(t: dict | None, source, ff: dict | None = None) -> FiringTab
 
 
 def _elevations_in_range(el, fields, typed, source) -> None:
-    for x, f, v in zip(el, fields, typed):
+    for x, f, v in zip(el, fields, typed, strict=True):
         if not 0 < x < math.radians(89.0):
             raise InputError(source, f, "an elevation between 0 and 89 deg (exclusive)", v)
 
@@ -237,7 +237,7 @@ def compute(shot, spec: FiringTableSpec, progress=None) -> dict:
         res = run_rocket_batch(rk, rocket_environment(shot), qe, factors=f, launch_velocity=mv + dv,
                                wind_offset=wind, density_scale=dens, sound_scale=snd, stop="level",
                                t_max=shot.model.max_time, progress=progress)
-        lt, ly, at, ay = res["level_t"], res["level"], res["apex_t"], res["apex"]
+        lt, ly, ay = res["level_t"], res["level"], res["apex"]
         vel = ly[:, 3:6]
     else:
         if shot.model.solver != "point-mass":
@@ -258,7 +258,7 @@ def compute(shot, spec: FiringTableSpec, progress=None) -> dict:
         sol = integrate(rhs, 0.0, y0, m.max_time, method=m.method, dt=m.dt, rtol=m.rtol, atol=m.atol,
                         max_step=m.max_step, events=events, progress=progress)
         lt, ly = sol.events["level"].t, sol.events["level"].y
-        at, ay = sol.events["apex"].t, sol.events["apex"].y
+        ay = sol.events["apex"].y
         vel = ly[:, 3:6]
     X = ly[:, 0].reshape(n_el, B)
     Z = ly[:, 2].reshape(n_el, B)

@@ -79,7 +79,7 @@ def find_theta_unit() -> dict:
         worst = 0.0
         for name, paper in TABLE6.items():
             ours = (q[name].a0, q[name].a1, q[name].a2)
-            worst = max(worst, max(abs(o - p) / abs(p) for o, p in zip(ours, paper)))
+            worst = max(worst, max(abs(o - p) / abs(p) for o, p in zip(ours, paper, strict=True)))
         out[unit] = worst
     best = min(out, key=out.get)
     return {"worst_rel_diff": out, "unit": best}
@@ -104,7 +104,7 @@ class FactorPolynomials:
         return cls(*(Quadratic(*TABLE6[n], "rad") for n in FACTOR_NAMES))
 
     def to_json(self):
-        return {n: (None if q is None else q.to_json()) for n, q in zip(FACTOR_NAMES, (self.thrust, self.lift, self.drag))}
+        return {n: (None if q is None else q.to_json()) for n, q in zip(FACTOR_NAMES, (self.thrust, self.lift, self.drag), strict=True)}
 
 
 FF_KEYS = {"F_b", "F_l", "K", "theta_unit", "source"}
@@ -210,11 +210,11 @@ def fit_factors(rocket, env, qe_rad, v_bo=None, z_bo=None, r_sep=None, fuse_time
     conv_v = np.ones(n, bool)
     conv_z = np.ones(n, bool)
     outer = 0
-    for outer in range(1, max_outer + 1):
+    for outer in range(1, max_outer + 1):  # noqa: B007 - the count of iterations is reported after the loop
         if v_bo is not None:
-            Fb, _, conv_v = _secant(lambda x: boost(x, Fl)[0], Fb, np.asarray(v_bo, float), *thrust_bounds, tol_v)
+            Fb, _, conv_v = _secant(lambda x, Fl=Fl: boost(x, Fl)[0], Fb, np.asarray(v_bo, float), *thrust_bounds, tol_v)
         if z_bo is not None:
-            Fl, _, conv_z = _secant(lambda x: boost(Fb, x)[1], Fl, np.asarray(z_bo, float), *lift_bounds, tol_z,
+            Fl, _, conv_z = _secant(lambda x, Fb=Fb: boost(Fb, x)[1], Fl, np.asarray(z_bo, float), *lift_bounds, tol_z,
                                     step=0.5)
         V, Z = boost(Fb, Fl)
         ok_v = v_bo is None or np.all(np.abs(V - v_bo) <= tol_v)

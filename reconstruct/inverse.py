@@ -60,6 +60,7 @@ LEVELS = (0.5, 0.95)
 DEFAULT_SAMPLES = 20000
 DEFAULT_MAX_RANGE = 3000.0   # m, farthest shooter considered when no max_range is stated
 MIN_EFFECTIVE = 20           # fewer effective samples than this: no region can be stated
+HALF_DEGREE = math.radians(0.5)  # default spacing of the predictor table in elevation
 CONSISTENCY_P = 1e-3         # items on one path disagreeing with p below this is a contradiction
 
 
@@ -332,7 +333,7 @@ class _Table:
     """Backward paths on a grid (path angle x v_imp/mv x mv): distance back along the line, drop off it, time."""
 
     def __init__(self, projectile, atmosphere, theta, mv, lr_range, dt, max_range, progress=None, k=40,
-                 dtheta=math.radians(0.5), n_mv=7, ds=None, n_ds=7):
+                 dtheta=HALF_DEGREE, n_mv=7, ds=None, n_ds=7):
         th_lo, th_hi = float(theta.min()), float(theta.max())
         pad = 1e-4
         n_th = int(np.clip(math.ceil((th_hi - th_lo) / dtheta) + 1, 2, 41))
@@ -490,7 +491,7 @@ def _find_roots(case, S_, table, rows_all=None, chunk=20000, max_roots=2):
         for r, b, j in _roots_on(F, table.lr, max_roots):
             lr = _cubic_root(table.lr, F[r], j, None)
             fr = (lr - table.lr[j]) / (table.lr[1] - table.lr[0])
-            pick = lambda A: A[r, j] + fr * (A[r, j + 1] - A[r, j])
+            pick = lambda A, r=r, j=j, fr=fr: A[r, j] + fr * (A[r, j + 1] - A[r, j])  # noqa: E731
             res["row"].append(rows[r])
             res["branch"].append(b)
             res["lr"].append(lr)
@@ -527,7 +528,7 @@ def _refine_roots(case, S_, atm, rows, branch, lr, tpred, enu, dt, max_range, pr
             r, j, lr_new = r[closer], j[closer], lr_new[closer]
             best[r] = np.abs(lr_new - lr[m[r]])
             fr = (lr_new - table.lr[j]) / (table.lr[1] - table.lr[0])
-            pick = lambda A: A[r, j] + fr * (A[r, j + 1] - A[r, j])  # noqa: E731
+            pick = lambda A, r=r, j=j, fr=fr: A[r, j] + fr * (A[r, j + 1] - A[r, j])  # noqa: E731
             idx = m[r]
             lr[idx] = lr_new
             tpred[idx] = pick(T)
@@ -855,7 +856,7 @@ def trace(res: SolveResult, sel, n_points: int | None = None) -> list[dict]:
         bs = sol["bullet"][sel]
         for b in np.unique(bs):
             k = np.nonzero(bs == b)[0]
-            for j, path in zip(k, _trace(res, sel[k], bl[int(b)][1], n_points)):
+            for j, path in zip(k, _trace(res, sel[k], bl[int(b)][1], n_points), strict=True):
                 out[j] = path
         return out
     return _trace(res, sel, res.case.projectile, n_points)

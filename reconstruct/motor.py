@@ -16,7 +16,6 @@ Conventions
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -180,7 +179,3 @@ def motor_from_table(t: dict, source: str | None, prefix: str = "motor") -> Moto
         raise InputError(source, prefix, str(exc), None) from None
     return m
 
-
-def ideal_delta_v(motor: Motor, mass0: float, thrust_factor: float = 1.0) -> float:
-    """Tsiolkovsky speed gain without drag or gravity: F_b c ln(m0 / (m0 - m_p))."""
-    return thrust_factor * motor.exhaust_velocity * math.log(mass0 / (mass0 - motor.propellant_mass))

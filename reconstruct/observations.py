@@ -323,7 +323,7 @@ def read_observations_csv(path, shot_ids: list[str], sigma: SigmaDefaults | None
         cells = [c.strip() for c in next(csv.reader([line]))]
         if len(cells) != len(header):
             raise InputError(src, f"line {n}", f"{len(header)} comma-separated cells (as in the header)", line)
-        rows.append(dict(zip(header, cells)))
+        rows.append(dict(zip(header, cells, strict=False)))
         nums.append(n)
     if not rows:
         raise InputError(src, "rows", "at least one observation row after the header", "none")
@@ -525,15 +525,6 @@ def residuals(obs: Observations, predicted: np.ndarray) -> dict:
     raw = obs.values[r, q] - predicted[r, q]
     sig = obs.sigmas[r, q]
     return {"row": r, "q": q, "raw": raw, "norm": raw / sig, "sigma": sig}
-
-
-def rms_by_quantity(obs: Observations, raw: np.ndarray, rows, qs) -> dict:
-    out = {}
-    for j, q in enumerate(QUANTITIES):
-        m = qs == j
-        if m.any():
-            out[COLUMN_OF[q]] = float(np.sqrt(np.mean(raw[m] ** 2)))
-    return out
 
 
 def constant_wind_plus(wind: Wind, offset) -> Wind:

@@ -1,4 +1,5 @@
-"""The projectile: mass, geometry and drag (6-DOF aerodynamics and a motor come later)."""
+"""The projectile: mass, geometry and drag. Its 6-DOF coefficients (aero.py) and a rocket's motor (rocket.py) are
+looked up from its bullets_db entry by id."""
 
 from __future__ import annotations
 

@@ -79,7 +79,7 @@ def write_case_recording(path, res, report_text: str | None = None, provenance: 
             cand = acc if acc.size <= n_candidates else rng.choice(acc, n_candidates, replace=False)
             paths = trace(res, cand)
             cols = _colors(w[cand])
-            for k, (p, c) in enumerate(zip(paths, cols)):
+            for k, (p, c) in enumerate(zip(paths, cols, strict=True)):
                 rec.log(f"scene/candidates/c{k:03d}", rr.LineStrips3D([p["pos"]], colors=[c]), static=True)
             best = trace(res, [res.best_index], n_points=200)[0]
             rec.log("scene/best/path", rr.LineStrips3D([best["pos"]], colors=[[255, 255, 0, 255]]), static=True)

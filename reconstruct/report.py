@@ -95,21 +95,3 @@ def atomic_write_text(path, text: str) -> None:
             pass
         raise
 
-
-def atomic_target(path) -> tuple[Path, Path]:
-    """(temporary path, final path) for writers that need a filename (rerun)."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}{path.suffix}")
-    return tmp, path
-
-
-def check_output_path(path, flag: str) -> None:
-    """An output file given on the command line must be a file path in an existing folder (checked before any work)."""
-    from .errors import InputError
-    if path is None:
-        return
-    path = Path(path)
-    if path.exists() and path.is_dir():
-        raise InputError("command line", flag, "a file path, not a directory", str(path))
-    if not path.parent.exists():
-        raise InputError("command line", flag, "a path in an existing folder", str(path))

@@ -22,6 +22,7 @@ Nothing here integrates a trajectory: this module reads and checks a case and de
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,7 +32,7 @@ import numpy as np
 from . import limits
 from .errors import InputError
 from .shot import _check_keys, parse_atmosphere, parse_projectile, read_toml
-from .units import bare, to_si
+from .units import to_si
 
 CASE_KEYS = {"case", "bullet", "bullet_weights", "projectile", "launch", "evidence", "constraints", "atmosphere", "wind", "solver"}
 CASE_TABLE_KEYS = {"id", "title", "description", "story"}
@@ -724,7 +725,7 @@ def _case_from_dict(doc: dict, source: str | None = None, base_dir: Path | None 
         if e.impact_speed is not None:
             raise InputError(source, f"{e.field}.impact_speed", "impact_speed only on the first item of a path (the "
                              "first the bullet struck)", None)
-    for a, b in zip(items_, items_[1:]):
+    for a, b in itertools.pairwise(items_):
         sep = np.linalg.norm(b.position - a.position)
         if not sep > 3 * float(np.linalg.norm(a.position_sigma) + np.linalg.norm(b.position_sigma)) or sep == 0:
             raise InputError(source, f"{b.field}.position", f"a point clearly separated from {a.id} on the same path "
@@ -755,7 +756,7 @@ def parse_bullets(doc: dict, source) -> list:
         raise InputError(source, "bullet", "a bullet id string, or a list of two or more bullet id strings such as "
                          "[\"generic-9mm-124-jhp\", \"generic-45acp-230-fmj\"]", ids)
     projs = [bdb.load(b, source=source, field=f"bullet[{k}]") for k, b in enumerate(ids)]
-    keys = [getattr(p, "id", None) or b for p, b in zip(projs, ids)]
+    keys = [getattr(p, "id", None) or b for p, b in zip(projs, ids, strict=True)]
     for k, key in enumerate(keys):
         if keys.index(key) != k:
             raise InputError(source, f"bullet[{k}]", "each bullet once", ids[k])

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import tomllib
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import bullets, limits
@@ -294,8 +294,3 @@ def load_shot(path) -> Shot:
     shot.inputs = {str(path): "shot", **referenced_files(doc, path)}
     return shot
 
-
-def with_overrides(shot: Shot, **kw) -> Shot:
-    launch = replace(shot.launch, **{k: v for k, v in kw.items() if k in Launch.__dataclass_fields__ and v is not None})
-    model = replace(shot.model, **{k: v for k, v in kw.items() if k in ModelSettings.__dataclass_fields__ and v is not None})
-    return replace(shot, launch=launch, model=model)

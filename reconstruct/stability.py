@@ -81,11 +81,6 @@ def gyroscopic_sg(ix, iy, p, rho, d, v, cm_alpha):
     return 2.0 * ix**2 * p**2 / (_math.pi * rho * iy * d**3 * v**2 * cm_alpha)
 
 
-def spin_decay_rate(rho, v, d, ix, clp):
-    """(1/p) dp/dt = rho S d^2 V Clp / (2 Ix)  (1/s; negative for Clp < 0, S = pi d^2/4)."""
-    return rho * (_math.pi * d * d / 4) * d * d * v * clp / (2.0 * ix)
-
-
 @_dataclass
 class LinearTheory:
     """McCoy's linearised pitching and yawing motion at one flight condition (MEB ch. 10).

@@ -8,7 +8,6 @@ own fitting factors fitted to Table 4 "Exp." beside the paper's Table 5.
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
@@ -58,7 +57,7 @@ def group_seed000():
     cmp = seed000_comparison(rk, env)
     fit = cmp["fit"]
     for i, t in enumerate(th):
-        for name, j in zip(FACTOR_NAMES, range(3)):
+        for name, j in zip(FACTOR_NAMES, range(3), strict=True):
             g.add(f"{t:g} deg: {name} fitted to Exp. (paper Table 5 | ours)", TABLE5[float(t)][j], float(fit[name][i]), "")
             g.rows[-1]["status"] = "not compared"
             g.rows[-1]["note"] = ("ours absorb OUR estimated aerodynamics, the paper's absorb its DATCOM deck: "
@@ -71,7 +70,7 @@ def group_seed000():
     for name, qq in cmp["ours_quadratic"].items():
         g.notes.append(f"our {name}(theta rad) = {qq.a0:.6g} + {qq.a1:.6g} theta + {qq.a2:.6g} theta^2 "
                        f"(paper: {TABLE6[name][0]:g} + {TABLE6[name][1]:g} theta + {TABLE6[name][2]:g} theta^2)")
-    g.notes.append("fuse times used (s): " + ", ".join(f"{t:g} deg {f:.2f}" for t, f in zip(th, cmp["fuse_time_s"])))
+    g.notes.append("fuse times used (s): " + ", ".join(f"{t:g} deg {f:.2f}" for t, f in zip(th, cmp["fuse_time_s"], strict=True)))
     g.notes.extend(fit["notes"])
     g.notes.append("F_l acts on the boost-phase normal force only; with no wind the axis barely leaves the path, so "
                    "burn-out altitude moves ~0.25 m per unit F_l: the altitude shortfall comes from the burn path "

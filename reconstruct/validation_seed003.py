@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 
 V0 = 793.0
 TWIST = 0.3048

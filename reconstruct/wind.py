@@ -99,7 +99,7 @@ def from_profile(height_asl, speed, from_deg, azimuth_of_fire_rad: float, statio
     """Radiosonde wind (speed, direction it blows FROM, clockwise from north) as a shot-frame profile."""
     az = math.degrees(azimuth_of_fire_rad)
     vecs = []
-    for s, d in zip(speed, from_deg):
+    for s, d in zip(speed, from_deg, strict=True):
         w = from_speed_direction(float(s), float(d), az)
         vecs.append((w.tail, 0.0, w.cross))
     return ProfileWind(tuple(float(h) - station_altitude for h in height_asl), tuple(vecs))

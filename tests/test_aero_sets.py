@@ -153,7 +153,7 @@ def test_m80_zero_yaw_drag_within_spark_range_scatter():
         assert len(grp) == n
         mach = np.array([float(r["MACH"]) for r in grp])
         cd0 = np.array([float(r["CD"]) - float(a.coeff("CD_delta2", m)) * math.sin(math.radians(float(r["YAW_RMS_DEG"]))) ** 2
-                        for r, m in zip(grp, mach)])
+                        for r, m in zip(grp, mach, strict=True)])
         model = float(a.cd(mach.mean(), 0.0))
         assert cd0.min() <= model <= cd0.max(), (lo, model, cd0)
     low_yaw = [r for r in rows if float(r["YAW_RMS_DEG"]) < 1.0]

@@ -15,7 +15,7 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
-from reconstruct.diagnose import diagnose, diagnose_table, to_json
+from reconstruct.diagnose import diagnose, diagnose_table
 from reconstruct.effects import BULLET_EFFECTS, CATALOGUE, ROCKET_EFFECTS, hidden_effect_case
 from reconstruct.observations import session_from_dict
 

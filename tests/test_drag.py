@@ -1,5 +1,6 @@
 """Drag curves, BC bands and the G1 -> G7 form-factor conversion, held against the raw BRL tables."""
 
+import itertools
 import csv
 from pathlib import Path
 
@@ -36,7 +37,7 @@ def test_standard_curve_passes_through_nodes(name, table):
 def test_pchip_does_not_overshoot_between_nodes():
     curve = drag.standard("G7")
     m = np.array(sorted(G7))
-    for a, b in zip(m[:-1], m[1:]):
+    for a, b in itertools.pairwise(m):
         mid = curve.cd(np.linspace(a, b, 11))
         lo, hi = min(G7[a], G7[b]), max(G7[a], G7[b])
         assert mid.min() >= lo - 1e-12 and mid.max() <= hi + 1e-12

@@ -78,8 +78,6 @@ def test_rocket_proxy_thrust_obeys_the_rocket_equation_in_vacuum():
 
 
 def test_sentences_name_the_cause_in_words():
-    from reconstruct.diagnose import make_context
-    ctx = type("C", (), {})()
     s = CATALOGUE["crosswind"].sentence(np.array([2.9]), np.array([0.2]), None)
     assert s == "a crosswind of 2.9 ± 0.2 m/s from the left"
     assert "from the right" in CATALOGUE["crosswind"].sentence(np.array([-1.0]), None, None)

@@ -4,7 +4,6 @@ import json
 import math
 from dataclasses import replace
 
-import numpy as np
 import pytest
 import typer
 from typer.testing import CliRunner
@@ -93,7 +92,7 @@ def _range(shot, qe):
 def test_unit_corrections_match_direct_reruns(tmp_path):
     shot, spec = ft.load_input(write(tmp_path, BULLET))
     tab = ft.compute(shot, spec)
-    for r, qe in zip(tab["rows"], spec.elevations):
+    for r, qe in zip(tab["rows"], spec.elevations, strict=True):
         x0, z0 = _range(shot, qe)
         assert r["range_m"] == pytest.approx(x0, rel=1e-6)
         x_mv, _ = _range(replace(shot, launch=replace(shot.launch, muzzle_velocity=801.0)), qe)

@@ -1,6 +1,5 @@
 """Seed 000 fitting factors: Table 6 from Table 5, the iterative fit (Figure 5), and our own factors."""
 
-import math
 
 import numpy as np
 import pytest

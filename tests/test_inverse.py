@@ -1,5 +1,6 @@
 """The inverse solver: round trips with coverage, straight line vs curved, joint fits, contradictions, outputs."""
 
+import itertools
 import hashlib
 import json
 import math
@@ -146,7 +147,7 @@ def test_straight_line_matches_at_short_range_and_departs_with_drop(rifle):
         offsets.append(res.summary["straight_line"]["horizontal_offset_from_curved_m"])
         ranges.append(sh["range_m"])
     assert offsets[0] < 0.05
-    assert all(b > 2 * a for a, b in zip(offsets, offsets[1:])), offsets
+    assert all(b > 2 * a for a, b in itertools.pairwise(offsets)), offsets
     assert offsets[-1] > 20.0, offsets
 
 

@@ -1,13 +1,10 @@
 """Sessions and observations: parsing, defaults, anchors, and bad sessions that must fail clearly."""
 
-import math
 
-import numpy as np
 import pytest
 
 from reconstruct.errors import InputError
-from reconstruct.observations import (ANCHORS, SigmaDefaults, load_session, parse_observation_rows,
-                                      read_observations_csv)
+from reconstruct.observations import (ANCHORS, SigmaDefaults, load_session, parse_observation_rows)
 
 SESSION = """
 title = "t"

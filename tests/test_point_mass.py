@@ -10,7 +10,7 @@ from reconstruct.projectile import Projectile
 from reconstruct.shot import Launch, ModelSettings, Shot
 from reconstruct.simulate import simulate
 from reconstruct.solvers.point_mass import OMEGA_EARTH, PointMass, PointMass2D
-from reconstruct.units import FT, GRAIN, INCH
+from reconstruct.units import GRAIN, INCH
 from reconstruct.wind import ConstantWind, LayeredWind
 
 

@@ -16,7 +16,7 @@ pytestmark = pytest.mark.skipif(not fast.available(), reason="numba not installe
 
 def reference(p, atm, y0, X, wind=(0.0, 0.0, 0.0)):
     model = PointMass(p, atm, ConstantWind(tail=wind[0], vertical=wind[1], cross=wind[2]))
-    ev = [Event(f"x{x}", (lambda x: lambda t, y, i: y[:, 0] - x)(x), direction=1) for x in X]
+    ev = [Event(f"x{x}", lambda t, y, i, x=x: y[:, 0] - x, direction=1) for x in X]
     sol = integrate(model, 0.0, y0, 10.0, method="dopri5", rtol=1e-11, atol=1e-11, max_step=0.005,
                     events=ev + [Event("end", lambda t, y, i: y[:, 0] - X[-1] - 1, terminal=True, direction=1)])
     return np.stack([sol.events[f"x{x}"].y for x in X], 1), np.stack([sol.events[f"x{x}"].t for x in X], 1)

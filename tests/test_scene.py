@@ -1,6 +1,5 @@
 """Case files: evidence model, hole-ellipse angle of incidence, bad-input messages."""
 
-import copy
 import hashlib
 import math
 

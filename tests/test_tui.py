@@ -277,7 +277,8 @@ def test_bullet_picker_and_inline_projectile():
             await pilot.press(*"m80 g7")   # the M80 ball with its G7 BCs (not the 6-DOF entry)
             await pilot.pause()
             rows = table_rows(app.screen.query_one("#bullet-table"))
-            assert rows and all("m80" in r[0] for r in rows)
+            bullets_shown = [r for r in rows if not r[0].startswith("──")]   # group headings aside
+            assert bullets_shown and all("m80" in r[0] for r in bullets_shown)
             await pilot.press("enter")          # search -> table
             await pilot.press("enter")          # select the row
             await pilot.pause()

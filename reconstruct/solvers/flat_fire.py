@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..projectile import Projectile
-from ..wind import ConstantWind, Wind
+from ..wind import Wind
 from .point_mass import G0
 
 

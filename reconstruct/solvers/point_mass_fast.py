@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..drag import GRID_MAX, GRID_STEP
+from ..drag import GRID_STEP
 
 try:  # numba is optional: a speed path, never the only path
     import numba as _nb

@@ -48,7 +48,6 @@ from ..trajectory import Trajectory, summarize
 from .point_mass import G0, earth_rotation_shot_frame
 
 try:  # numba is optional: without it the numpy engine is used
-    import numba
     from numba import njit
     HAVE_NUMBA = True
 except Exception:  # pragma: no cover

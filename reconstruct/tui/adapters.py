@@ -16,7 +16,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..bullets import CATEGORIES as BULLET_CATEGORIES  # the picker's group order
+from ..bullets import CATEGORIES
 from ..errors import InputError
 
 # --------------------------------------------------------------------------------------------------------------
@@ -330,6 +330,9 @@ def format_field(value, kind: str) -> str:
 # --------------------------------------------------------------------------------------------------------------
 
 
+BULLET_CATEGORIES = CATEGORIES  # the picker's group order
+
+
 def bullet_rows() -> list[dict]:
     from .. import bullets
     rows = []
@@ -383,10 +386,6 @@ def filter_bullets(rows: list[dict], query: str) -> list[dict]:
 def solvers() -> tuple[str, ...]:
     from ..shot import SOLVERS
     return tuple(SOLVERS)
-
-
-def shot_doc_from_file(path) -> dict:
-    return read_doc(path)
 
 
 def simulate_doc(doc: dict, solver: str | None = None, source: str = "TUI simulate form"):
