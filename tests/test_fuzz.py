@@ -19,7 +19,6 @@ import contextlib
 import copy
 import hashlib
 import io
-import math
 import os
 import shutil
 import signal
@@ -145,44 +144,9 @@ def perturbed(draw, base: dict):
 
 
 def _dump_toml(doc: dict) -> str:
-    """A small TOML writer for fuzzed documents (strings, numbers, booleans, lists, tables, arrays of tables)."""
-    def val(v):
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, int):
-            return str(v)
-        if isinstance(v, float):
-            if math.isnan(v):
-                return "nan"
-            if math.isinf(v):
-                return "inf" if v > 0 else "-inf"
-            return repr(v)
-        if isinstance(v, str):
-            return '"' + v.encode("unicode_escape").decode("ascii").replace('"', '\\"') + '"'
-        if isinstance(v, list):
-            return "[" + ", ".join(val(x) for x in v) + "]"
-        if isinstance(v, dict):
-            return "{" + ", ".join(f"{key(k)} = {val(x)}" for k, x in v.items()) + "}"
-        raise TypeError(type(v))
-
-    def key(k):
-        k = str(k)
-        return k if k and all(c.isalnum() or c in "-_" for c in k) else val(k)
-
-    lines, tables = [], []
-    for k, v in doc.items():
-        if isinstance(v, dict):
-            tables.append((k, v, False))
-        elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
-            tables.append((k, v, True))
-        else:
-            lines.append(f"{key(k)} = {val(v)}")
-    for k, v, arr in tables:
-        for t in (v if arr else [v]):
-            lines.append(f"\n[[{key(k)}]]" if arr else f"\n[{key(k)}]")
-            for kk, vv in t.items():
-                lines.append(f"{key(kk)} = {val(vv)}")
-    return "\n".join(lines) + "\n"
+    """The fuzzed document as TOML, written by the TUI's own writer (which must cope with any parsed document)."""
+    from reconstruct.tui.adapters import dumps_toml
+    return dumps_toml(doc)
 
 
 def _only_input_errors(fn, *args, **kw):
