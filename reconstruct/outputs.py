@@ -185,6 +185,16 @@ class _Output:
         return f"{self.flag} {self.given}"
 
 
+def _remove_backups(backups: dict) -> None:
+    """Delete the hard-link copies kept while a set of outputs was renamed into place."""
+    for b in backups.values():
+        if b:
+            try:
+                os.unlink(b)
+            except OSError:
+                pass
+
+
 class OutputSet:
     """The outputs of one command run (see the module docstring)."""
 
@@ -413,20 +423,10 @@ class OutputSet:
                             os.unlink(d.target)
                     except OSError:
                         pass
-                for b in backups.values():
-                    if b:
-                        try:
-                            os.unlink(b)
-                        except OSError:
-                            pass
+                _remove_backups(backups)
                 self.abort()
                 raise OutputError(o.flag, o.given, describe_os_error(exc), [x.label for x in files]) from None
-            for b in backups.values():
-                if b:
-                    try:
-                        os.unlink(b)
-                    except OSError:
-                        pass
+            _remove_backups(backups)
             _COMMITTED.extend(o.given for o in done)
             self._done = True
         for o in self._outputs.values():
