@@ -3,7 +3,7 @@
     python benchmarks/bench_diagnose.py [--seeds N] [--effects a,b] [--out benchmarks/diagnose_results.md]
 
 For every effect of the catalogue and N seeds: generate measured data with the effect hidden
-(reconstruct.effects.hidden_effect_case), diagnose, and count
+(reconstruct.diagnosis.effects.hidden_effect_case), diagnose, and count
   named      the effect is among the selected ones (or, for air_density, reported indistinguishable from the
              selected drag_scale: one bullet on one day cannot separate them),
   recovered  its fitted parameter is within the tolerance of tests/test_diagnose.py::recovered,
@@ -21,7 +21,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from reconstruct.effects import CATALOGUE  # noqa: E402
+from reconstruct.diagnosis.effects import CATALOGUE  # noqa: E402
 from tests.test_diagnose import named, recovered, run_case  # noqa: E402
 
 

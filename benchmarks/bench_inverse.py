@@ -17,9 +17,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
 
-from reconstruct import bullets  # noqa: E402
+from reconstruct.projectiles import bullets  # noqa: E402
 from reconstruct.inverse import solve  # noqa: E402
-from reconstruct.scene import load_case  # noqa: E402
+from reconstruct.inputs.scene import load_case  # noqa: E402
 
 
 def speed():

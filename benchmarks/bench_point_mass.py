@@ -12,12 +12,12 @@ import warnings
 
 import numpy as np
 
-from reconstruct import bullets
-from reconstruct.atmosphere import StandardAtmosphere
-from reconstruct.integrate import Event, integrate
-from reconstruct.simulate import initial_state
-from reconstruct.solvers import point_mass_fast as fast
-from reconstruct.solvers.point_mass import PointMass
+from reconstruct.projectiles import bullets
+from reconstruct.physics.atmosphere import StandardAtmosphere
+from reconstruct.flight.integrate import Event, integrate
+from reconstruct.flight.simulate import initial_state
+from reconstruct.flight.solvers import point_mass_fast as fast
+from reconstruct.flight.solvers.point_mass import PointMass
 
 MV = 2600 * 0.3048
 STATIONS = [500.0, 1000.0]

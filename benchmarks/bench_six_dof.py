@@ -7,10 +7,12 @@ from dataclasses import replace
 
 import numpy as np
 
-from reconstruct import aero as aeromod, bullets
-from reconstruct.atmosphere import StandardAtmosphere
-from reconstruct.shot import Launch, ModelSettings, Shot
-from reconstruct.solvers import six_dof as S
+from reconstruct.physics import aero as aeromod
+
+from reconstruct.projectiles import bullets
+from reconstruct.physics.atmosphere import StandardAtmosphere
+from reconstruct.inputs.shot import Launch, ModelSettings, Shot
+from reconstruct.flight.solvers import six_dof as S
 
 A = aeromod.mccoy_308_168()
 proj = replace(bullets.load("mccoy-308-168-sierra-m852"), diameter=A.diameter)

@@ -108,7 +108,7 @@ def case_bc_sigma() -> float:
     """The relative BC uncertainty the case states through its bullet (bullets_db ``bc_sigma``; 0 where the
     solver version has none): the truth's BC is drawn from it, as its muzzle velocity is from 790 +- 15 m/s."""
     try:
-        from reconstruct import bullets
+        from reconstruct.projectiles import bullets
         return float(bullets.bc_sigma_of(bullets.load(BULLET_ID)))
     except (ImportError, AttributeError):
         return 0.0
@@ -184,7 +184,7 @@ def _area(region: dict) -> float:
 def solve_scene(truth: Truth, sigma_deg: float, *, samples: int, seed: int, noise: bool = True) -> dict:
     """Solve the scene with reconstruct and score it against the truth."""
     from reconstruct.inverse import in_region, solve
-    from reconstruct.scene import case_from_dict
+    from reconstruct.inputs.scene import case_from_dict
     doc = case_dict(truth, sigma_deg, samples=samples, seed=1000 + truth.index, noise=noise, noise_seed=seed)
     case = case_from_dict(doc, f"<independent scene {truth.setting}{truth.index}>")
     t = time.perf_counter()
@@ -289,7 +289,7 @@ def solver_version() -> str:
                               timeout=10).stdout.strip()
     try:
         head = git("rev-parse", "--short", "HEAD")
-        dirty = git("status", "--short", "--", "reconstruct/inverse.py", "reconstruct/scene.py", "reconstruct/bullets.py",
+        dirty = git("status", "--short", "--", "reconstruct/inverse.py", "reconstruct/inputs/scene.py", "reconstruct/projectiles/bullets.py",
                     "bullets_db")
     except Exception:   # noqa: BLE001 - the version is only informative
         return "?"

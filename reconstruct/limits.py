@@ -22,9 +22,8 @@ from contextlib import contextmanager
 from contextvars import ContextVar
 from dataclasses import dataclass
 
-from .errors import InputError
-
-G0 = 9.80665
+from reconstruct.constants import DEG, G0
+from reconstruct.errors import InputError
 
 
 @dataclass(frozen=True)
@@ -52,8 +51,6 @@ class Limit:
 def _num(x: float) -> str:
     return f"{x:g}"
 
-
-DEG = math.pi / 180.0
 
 # One table: kind -> Limit. Bounds are in the display unit named in the row. Keep docs/formats.md "Limits" in step
 # (tests/test_limits.py checks that every kind is listed there).

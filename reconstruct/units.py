@@ -13,7 +13,7 @@ from functools import lru_cache
 
 import pint
 
-from .errors import InputError
+from reconstruct.errors import InputError
 
 _NUM_UNIT = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
 

@@ -1,7 +1,7 @@
 """6-DOF coefficient sets in bullets_db/ (issue 3 item 4): schema, published stability factors, spark-range drag,
 and a short 6-DOF trajectory for each set.
 
-Each check reads the bullets_db file through reconstruct.bullets.load + reconstruct.aero.for_projectile, so a wrong
+Each check reads the bullets_db file through reconstruct.projectiles.bullets.load + reconstruct.physics.aero.for_projectile, so a wrong
 unit, a wrong convention or a mistyped breakpoint in a file fails here.
 """
 
@@ -15,12 +15,12 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from reconstruct import aero as aeromod
-from reconstruct import bullets
-from reconstruct import stability as st
-from reconstruct.atmosphere import StandardAtmosphere
-from reconstruct.shot import Launch, ModelSettings, Shot
-from reconstruct.solvers.six_dof import simulate_6dof
+from reconstruct.physics import aero as aeromod
+from reconstruct.projectiles import bullets
+from reconstruct.physics import stability as st
+from reconstruct.physics.atmosphere import StandardAtmosphere
+from reconstruct.inputs.shot import Launch, ModelSettings, Shot
+from reconstruct.flight.solvers.six_dof import simulate_6dof
 
 REF = Path("/work/shared/reference")
 SETS = ["mccoy-105mm-m1-he", "m80-762x51-147-ball-6dof", "m855-556x45-62-6dof", "mccoy-308-168-m852-6dof"]

@@ -1,4 +1,4 @@
-"""Tests of reconstruct.atmosphere against values that do not come from the code itself.
+"""Tests of reconstruct.physics.atmosphere against values that do not come from the code itself.
 
 Reference values and their sources (each test repeats the one it uses):
 * MathWorks Aerospace Toolbox ``atmosisa`` documentation example (input = *geopotential* height):
@@ -26,8 +26,8 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from reconstruct import atmosphere as atm
-from reconstruct.atmosphere import (
+from reconstruct.physics import atmosphere as atm
+from reconstruct.physics.atmosphere import (
     ARMY_STANDARD_METRO, ConstantAtmosphere, ProfileAtmosphere, StandardAtmosphere, StationAtmosphere,
     army_standard_metro, atmosphere_from_table, cipm2007_density, dalton_density, read_profile_csv,
     saturation_vapour_pressure, speed_of_sound_humid, us1976,

@@ -11,7 +11,7 @@ pytest.importorskip("textual")
 
 from textual.widgets import DataTable  # noqa: E402
 
-from reconstruct import bullets  # noqa: E402
+from reconstruct.projectiles import bullets  # noqa: E402
 from reconstruct.tui.app import ReconstructApp  # noqa: E402
 
 CASE = Path(__file__).resolve().parents[1] / "cases" / "outdoor-rifle-wall-300m.toml"

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from reconstruct import bullets
+from reconstruct.projectiles import bullets
 from reconstruct.cli import app
 from reconstruct.errors import InputError
 
@@ -301,7 +301,7 @@ def test_every_entry_cites_public_sources_and_states_bc_sigma(path):
 
 @pytest.fixture(scope="module")
 def rifle_case():
-    from reconstruct.scene import load_case
+    from reconstruct.inputs.scene import load_case
     return load_case(ROOT / "cases" / "outdoor-rifle-wall-300m.toml")
 
 

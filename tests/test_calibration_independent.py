@@ -64,7 +64,7 @@ def test_vacuum_closed_form(qe_deg, h0):
 
 
 def test_bullet_constants_are_the_databases():
-    from reconstruct import bullets
+    from reconstruct.projectiles import bullets
     p = bullets.load(cal.BULLET_ID)
     assert p.mass == pytest.approx(fwd.SMK_308_175.mass_kg, rel=1e-12)
     assert p.diameter == pytest.approx(fwd.SMK_308_175.diameter_m, rel=1e-12)
@@ -74,8 +74,8 @@ def test_bullet_constants_are_the_databases():
 def test_agrees_with_reconstruct_simulate_308():
     """cases/shot_308_175gr.toml in calm air on flat ground: height, time and speed at 300 / 600 / 1000 m agree with
     reconstruct's simulate to millimetres (the two share only the G7 table)."""
-    from reconstruct.shot import read_toml, shot_from_dict
-    from reconstruct.simulate import simulate
+    from reconstruct.inputs.shot import read_toml, shot_from_dict
+    from reconstruct.flight.simulate import simulate
     doc = read_toml(ROOT / "cases" / "shot_308_175gr.toml")
     doc.pop("wind")
     shot = shot_from_dict(doc, "shot_308_175gr.toml (calm)")
@@ -153,7 +153,7 @@ def test_noise_on_the_sphere_has_the_stated_sigma():
 
 
 def test_written_case_parses_and_states_the_scene():
-    from reconstruct.scene import case_from_dict
+    from reconstruct.inputs.scene import case_from_dict
     t = cal.make_truth("a", 0)
     doc = cal.case_dict(t, 2.0, samples=3000, seed=5, noise=False)
     case = case_from_dict(doc, "scene a0")

@@ -114,7 +114,7 @@ def test_bullets_list_and_show():
 
 
 def test_simulate_rrd_readback(tmp_path):
-    from reconstruct.recording import entity_paths
+    from reconstruct.output.recording import entity_paths
     f = write(tmp_path, GOOD)
     rrd = tmp_path / "s.rrd"
     r = runner.invoke(app, ["simulate", str(f), "--rrd", str(rrd)])

@@ -14,7 +14,9 @@ import typer
 from typer.core import TyperArgument, TyperOption
 from typer.testing import CliRunner
 
-from reconstruct import __version__, validate
+from reconstruct import __version__
+
+from reconstruct.validation import validate
 from reconstruct.cli import app
 
 runner = CliRunner()

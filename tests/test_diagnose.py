@@ -1,7 +1,7 @@
 """Diagnosis: hidden effects it must name and recover, a null case, two effects, indistinguishable effects,
 the CLI (JSON on stdout, report, model file, recording, exit code 2 on bad sessions), and the table API.
 
-The data come from reconstruct.effects.hidden_effect_case: a truth computed by an independent path (core
+The data come from reconstruct.diagnosis.effects.hidden_effect_case: a truth computed by an independent path (core
 PointMass + DOPRI5 at 1e-10, layered winds, the true station air, earth rotation, a yaw-of-repose spin-drift
 truth, per-shot muzzle-velocity and angle jitter, noise at the stated sigmas).
 """
@@ -15,9 +15,9 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
-from reconstruct.diagnose import diagnose, diagnose_table
-from reconstruct.effects import BULLET_EFFECTS, CATALOGUE, ROCKET_EFFECTS, hidden_effect_case
-from reconstruct.observations import session_from_dict
+from reconstruct.diagnosis.diagnose import diagnose, diagnose_table
+from reconstruct.diagnosis.effects import BULLET_EFFECTS, CATALOGUE, ROCKET_EFFECTS, hidden_effect_case
+from reconstruct.inputs.observations import session_from_dict
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -133,7 +133,7 @@ def test_diagnose_table_for_validate():
 
 # ---------------------------------------------------------------------------------------------- CLI
 def _app():
-    from reconstruct.cli_diagnose import register
+    from reconstruct.cli.diagnose import register
     app = typer.Typer()
     register(app)
 
@@ -144,7 +144,7 @@ def _app():
 
 
 def test_cli_json_report_model_file_and_recording(tmp_path):
-    from reconstruct.recording import entity_paths
+    from reconstruct.output.recording import entity_paths
     r = CliRunner().invoke(_app(), ["diagnose", str(ROOT / "cases/sessions/radar_308_crosswind.toml"), "--json",
                                     "--report", str(tmp_path / "r.md"), "--model-file-out", str(tmp_path / "m.toml"),
                                     "--rrd", str(tmp_path / "d.rrd")])
@@ -156,7 +156,7 @@ def test_cli_json_report_model_file_and_recording(tmp_path):
     assert "rms" in out["nominal"] and "held_out" in out["gain"]
     assert out["provenance"]["inputs_sha256"]
     assert "crosswind" in (tmp_path / "r.md").read_text()
-    from reconstruct.model_file import read_model_file
+    from reconstruct.inputs.model_file import read_model_file
     assert read_model_file(tmp_path / "m.toml").names() == ["crosswind"]
     paths = entity_paths(tmp_path / "d.rrd")
     assert any(p.startswith("/diagnose/residuals/z_m/extended") for p in paths), sorted(paths)[:5]
@@ -178,9 +178,9 @@ def test_cli_bad_session_exits_2_without_output(tmp_path, csv):
 
 def test_extended_model_from_the_file_predicts_the_measured_hits(tmp_path):
     """The model file written by diagnose, applied through simulate_with_model, moves the path onto the hits."""
-    from reconstruct.model_file import read_model_file, simulate_with_model, write_model_file
-    from reconstruct.shot import shot_from_dict
-    from reconstruct.simulate import simulate
+    from reconstruct.inputs.model_file import read_model_file, simulate_with_model, write_model_file
+    from reconstruct.inputs.shot import shot_from_dict
+    from reconstruct.flight.simulate import simulate
     case, res = run_case("crosswind", 8)
     write_model_file(tmp_path / "m.toml", res)
     doc = case["session"]

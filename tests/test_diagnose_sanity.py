@@ -1,6 +1,6 @@
 """The diagnosis judges its own fit and places observations as the data say (issue 9 item 5, issue 16 item 2:
 S1-S5, S14, M9). Sessions are built from the shipped example cases/sessions/radar_308_crosswind (a 2.64 m/s
-crosswind nobody wrote down) and from reconstruct.effects.hidden_effect_case; small --effects lists and no
+crosswind nobody wrote down) and from reconstruct.diagnosis.effects.hidden_effect_case; small --effects lists and no
 held-out folds keep every test to a few seconds.
 """
 
@@ -15,11 +15,11 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
-from reconstruct.diagnose import check_step, diagnose
-from reconstruct.diagnose_report import markdown
-from reconstruct.effects import hidden_effect_case
+from reconstruct.diagnosis.diagnose import check_step, diagnose
+from reconstruct.output.diagnose_report import markdown
+from reconstruct.diagnosis.effects import hidden_effect_case
 from reconstruct.errors import InputError
-from reconstruct.observations import (ANCHORS, PLACED_BY_AT, PLACED_BY_ONLY, PLACED_BY_SIGMAS, SigmaDefaults,
+from reconstruct.inputs.observations import (ANCHORS, PLACED_BY_AT, PLACED_BY_ONLY, PLACED_BY_SIGMAS, SigmaDefaults,
                                       load_session, parse_observation_rows, read_observations_csv,
                                       session_from_dict)
 
@@ -44,7 +44,7 @@ def write_session(tmp_path: Path, rows: list[dict], columns: list[str], *, name=
 
 
 def _app():
-    from reconstruct.cli_diagnose import register
+    from reconstruct.cli.diagnose import register
     app = typer.Typer()
     register(app)
 
@@ -235,7 +235,7 @@ def test_huge_crosswind_session_is_not_explained(tmp_path):
 
 
 def test_fit_judgement_threshold_follows_the_chi2_distribution():
-    from reconstruct.diagnose import judge_fit
+    from reconstruct.diagnosis.diagnose import judge_fit
     assert judge_fit(250.0, 225, 1)["explained"]                 # chi2/dof 1.1: fine
     assert judge_fit(2.5 * 1000, 1000, 1)["explained"]           # p tiny but only 2.5x: a caveat, not a failure
     assert not judge_fit(3.5 * 1000, 1000, 1)["explained"]

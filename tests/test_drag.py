@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from reconstruct import drag
+from reconstruct.physics import drag
 from reconstruct.units import FT, GRAIN, INCH
 
 DATA = Path(drag.__file__).parent / "data"

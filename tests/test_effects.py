@@ -5,12 +5,12 @@ import math
 import numpy as np
 import pytest
 
-from reconstruct.atmosphere import StandardAtmosphere
-from reconstruct.bullets import load
-from reconstruct.effects import CATALOGUE, ExtendedPointMass, Setup, separation_hint
-from reconstruct.integrate import integrate
-from reconstruct.solvers.point_mass import PointMass
-from reconstruct.wind import ConstantWind
+from reconstruct.physics.atmosphere import StandardAtmosphere
+from reconstruct.projectiles.bullets import load
+from reconstruct.diagnosis.effects import CATALOGUE, ExtendedPointMass, Setup, separation_hint
+from reconstruct.flight.integrate import integrate
+from reconstruct.flight.solvers.point_mass import PointMass
+from reconstruct.physics.wind import ConstantWind
 
 DESIGN_NAMES = ["drag_scale", "drag_mach_shape", "muzzle_velocity_offset", "air_density", "range_wind", "crosswind",
                 "vertical_wind", "coriolis", "spin_drift", "launch_angle_bias", "azimuth_bias", "time_offset",
@@ -63,10 +63,10 @@ def test_drag_scale_and_air_density_are_the_same_for_a_point_mass():
 
 
 def test_rocket_proxy_thrust_obeys_the_rocket_equation_in_vacuum():
-    from reconstruct.drag import constant
-    from reconstruct.atmosphere import ConstantAtmosphere
-    from reconstruct.observations import Motor
-    from reconstruct.projectile import Projectile
+    from reconstruct.physics.drag import constant
+    from reconstruct.physics.atmosphere import ConstantAtmosphere
+    from reconstruct.inputs.observations import Motor
+    from reconstruct.projectiles.projectile import Projectile
     proj = Projectile("r", 70.0, 0.122, constant(1e-12))
     motor = Motor(17600.0, 2.3, 20.5)
     for fb in (1.0, 0.95):
@@ -91,9 +91,9 @@ def test_separation_hints_exist_for_the_classic_pairs():
 
 
 def test_model_file_roundtrip_and_apply_to_shot(tmp_path):
-    from reconstruct.model_file import apply_to_shot, read_model_file, simulate_with_model
-    from reconstruct.shot import shot_from_dict
-    from reconstruct.simulate import simulate
+    from reconstruct.inputs.model_file import apply_to_shot, read_model_file, simulate_with_model
+    from reconstruct.inputs.shot import shot_from_dict
+    from reconstruct.flight.simulate import simulate
     text = """
 [model_extension]
 format = 1

@@ -8,10 +8,12 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
-from reconstruct import cli_firing_table, firing_table as ft
-from reconstruct.atmosphere import Atmosphere
-from reconstruct.simulate import simulate
-from reconstruct.wind import ConstantWind
+from reconstruct.cli import firing_table as cli_firing_table
+
+from reconstruct.firing import firing_table as ft
+from reconstruct.physics.atmosphere import Atmosphere
+from reconstruct.flight.simulate import simulate
+from reconstruct.physics.wind import ConstantWind
 
 runner = CliRunner()
 app = typer.Typer()

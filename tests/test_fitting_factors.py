@@ -4,11 +4,11 @@
 import numpy as np
 import pytest
 
-from reconstruct.atmosphere import StandardAtmosphere
-from reconstruct.fitting_factors import (TABLE4, TABLE6, FACTOR_NAMES, find_theta_unit, fit_factors,
+from reconstruct.physics.atmosphere import StandardAtmosphere
+from reconstruct.firing.fitting_factors import (TABLE4, TABLE6, FACTOR_NAMES, find_theta_unit, fit_factors,
                                          quadratic_through, seed000_comparison, table6_from_table5)
-from reconstruct.rocket import Factors, seed000_rocket
-from reconstruct.solvers.six_dof import Environment, run_rocket_batch
+from reconstruct.projectiles.rocket import Factors, seed000_rocket
+from reconstruct.flight.solvers.six_dof import Environment, run_rocket_batch
 
 
 def test_table6_from_table5_theta_in_radians():

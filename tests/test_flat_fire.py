@@ -3,15 +3,15 @@
 import numpy as np
 import pytest
 
-from reconstruct import drag
-from reconstruct.atmosphere import ConstantAtmosphere
-from reconstruct.integrate import Event, integrate
-from reconstruct.projectile import Projectile
-from reconstruct.shot import Launch, ModelSettings, Shot
-from reconstruct.simulate import flat_fire_departure, simulate
-from reconstruct.solvers.flat_fire import FlatFire, FlatFireAnalytic
+from reconstruct.physics import drag
+from reconstruct.physics.atmosphere import ConstantAtmosphere
+from reconstruct.flight.integrate import Event, integrate
+from reconstruct.projectiles.projectile import Projectile
+from reconstruct.inputs.shot import Launch, ModelSettings, Shot
+from reconstruct.flight.simulate import flat_fire_departure, simulate
+from reconstruct.flight.solvers.flat_fire import FlatFire, FlatFireAnalytic
 from reconstruct.units import FT, GRAIN, INCH
-from reconstruct.wind import ConstantWind
+from reconstruct.physics.wind import ConstantWind
 
 RHO = 1.2034
 CD = 0.16

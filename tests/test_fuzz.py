@@ -31,9 +31,9 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 
 from reconstruct import cli
 from reconstruct.errors import InputError
-from reconstruct.observations import read_observations_csv, session_from_dict
-from reconstruct.scene import case_from_dict
-from reconstruct.shot import shot_from_dict
+from reconstruct.inputs.observations import read_observations_csv, session_from_dict
+from reconstruct.inputs.scene import case_from_dict
+from reconstruct.inputs.shot import shot_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = ROOT / "cases"
@@ -209,8 +209,8 @@ def test_observation_csv_reader_raises_only_input_errors(data, tmp_path_factory)
 @settings(max_examples=_n(150), **COMMON)
 @given(text=st.one_of(st.text(max_size=200), st.binary(max_size=200).map(lambda b: b.decode("latin-1"))))
 def test_garbage_files_are_input_errors(text, tmp_path_factory):
-    from reconstruct.scene import load_case
-    from reconstruct.shot import load_shot
+    from reconstruct.inputs.scene import load_case
+    from reconstruct.inputs.shot import load_shot
     path = tmp_path_factory.mktemp("garbage") / "x.toml"
     path.write_text(text, encoding="utf-8", errors="surrogateescape")
     _only_input_errors(load_shot, path)

@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from reconstruct import drag
-from reconstruct.atmosphere import ConstantAtmosphere, StandardAtmosphere
-from reconstruct.integrate import Event, integrate
-from reconstruct.projectile import Projectile
-from reconstruct.solvers.point_mass import PointMass
+from reconstruct.physics import drag
+from reconstruct.physics.atmosphere import ConstantAtmosphere, StandardAtmosphere
+from reconstruct.flight.integrate import Event, integrate
+from reconstruct.projectiles.projectile import Projectile
+from reconstruct.flight.solvers.point_mass import PointMass
 from reconstruct.units import GRAIN, INCH
 
 G = 9.80665

@@ -14,12 +14,12 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
-from reconstruct import bullets
-from reconstruct.atmosphere import StandardAtmosphere
-from reconstruct.integrate import Event, integrate
+from reconstruct.projectiles import bullets
+from reconstruct.physics.atmosphere import StandardAtmosphere
+from reconstruct.flight.integrate import Event, integrate
 from reconstruct.inverse import _Shifted, forward_impact, in_region, solve
-from reconstruct.scene import case_from_dict, direction_from_angles, load_case, perturb_directions
-from reconstruct.solvers.point_mass import PointMass
+from reconstruct.inputs.scene import case_from_dict, direction_from_angles, load_case, perturb_directions
+from reconstruct.flight.solvers.point_mass import PointMass
 
 CASES = Path(__file__).parent.parent / "cases"
 PISTOL = {"mass": "124 gr", "diameter": "0.355 in", "bc": 0.15, "drag_function": "G1", "name": "9 mm 124 gr"}
@@ -227,7 +227,7 @@ def test_long_shot_straight_line_is_badly_wrong():
 # the command line: JSON, CSV, report, recording, bad input
 # ---------------------------------------------------------------------------------------------------------------
 def cli_app():
-    from reconstruct.cli_solve import register
+    from reconstruct.cli.solve import register
     app = typer.Typer()
     register(app)
 
@@ -267,7 +267,7 @@ def test_json_result_schema_and_csv(tmp_path):
 
 
 def test_recording_contents(tmp_path):
-    from reconstruct.recording import entity_paths
+    from reconstruct.output.recording import entity_paths
     rrd = tmp_path / "case.rrd"
     r = CliRunner().invoke(cli_app(), ["solve", str(CASES / "indoor-pistol-two-perforations.toml"), "--samples",
                                        "1500", "--rrd", str(rrd)])

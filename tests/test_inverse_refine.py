@@ -8,13 +8,13 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
-from reconstruct import bullets
-from reconstruct.atmosphere import StandardAtmosphere
+from reconstruct.projectiles import bullets
+from reconstruct.physics.atmosphere import StandardAtmosphere
 from reconstruct.errors import InputError
 from reconstruct.inverse import solve
-from reconstruct.scene import case_from_dict
-from reconstruct.shot import Launch, ModelSettings, Shot
-from reconstruct.solvers.mpm import simulate_mpm
+from reconstruct.inputs.scene import case_from_dict
+from reconstruct.inputs.shot import Launch, ModelSettings, Shot
+from reconstruct.flight.solvers.mpm import simulate_mpm
 
 BID = "mccoy-308-168-sierra-m852"     # has a twist and a 6-DOF aero set
 MV = 792.48
@@ -116,7 +116,7 @@ def _write_case(path, doc):
 
 
 def test_cli_json_carries_the_refinement_and_rejects_unsuitable_bullets(tmp_path, truth):
-    from reconstruct.cli_solve import register
+    from reconstruct.cli.solve import register
     app = typer.Typer()
     register(app)
     app.command("noop")(lambda: None)

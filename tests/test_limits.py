@@ -36,8 +36,8 @@ class IntegratorCalled(AssertionError):
 def no_integration(monkeypatch):
     """Any trajectory integration (numpy or compiled) fails the test: refusals happen up front. The functions' code
     is swapped in place, so every reference (also one imported during the test) sees it, and it is restored after."""
-    from reconstruct import integrate as integ
-    from reconstruct.solvers import point_mass_fast
+    from reconstruct.flight import integrate as integ
+    from reconstruct.flight.solvers import point_mass_fast
 
     def boom(*a, **k):
         raise IntegratorCalled("a refused input reached the integrator")
@@ -310,7 +310,7 @@ def test_profile_csv_pressure_refused(tmp_path, capsys, no_integration):
 
 def test_m5_missing_database_folder_message(tmp_path, capsys, monkeypatch, no_integration):
     monkeypatch.setenv("RECONSTRUCT_BULLETS_DB", str(tmp_path / "nowhere"))
-    from reconstruct import bullets
+    from reconstruct.projectiles import bullets
     for f in ("_db_files", "_db_raw", "db_files", "entries"):
         fn = getattr(bullets, f, None)
         if hasattr(fn, "cache_clear"):
@@ -350,9 +350,9 @@ def test_flag_warning_names_the_flag(tmp_path, capsys):
 
 
 def test_no_warnings_for_the_shipped_examples(tmp_path):
-    from reconstruct.observations import load_session
-    from reconstruct.scene import load_case
-    from reconstruct.shot import load_shot
+    from reconstruct.inputs.observations import load_session
+    from reconstruct.inputs.scene import load_case
+    from reconstruct.inputs.shot import load_shot
     assert load_shot(CASES / SHOT).warnings == []
     assert load_case(CASES / CASE).warnings == []
     for f in sorted((CASES / "sessions").glob("*.toml")):   # a rocket's 26.7 m/s launch velocity too
@@ -360,7 +360,7 @@ def test_no_warnings_for_the_shipped_examples(tmp_path):
 
 
 def test_warning_collected_on_the_loaded_object(tmp_path):
-    from reconstruct.shot import load_shot
+    from reconstruct.inputs.shot import load_shot
     p = copy_case(tmp_path, SHOT)
     sub(p, 'model = "standard"\naltitude = "0 m"', 'model = "station"\npressure = "250 hPa"\ntemperature = "15 degC"')
     s = load_shot(p)
@@ -404,8 +404,8 @@ def test_check_bands():
 
 def test_flight_estimate_is_in_the_right_range():
     """The cheap estimate against a real point-mass flight: within a factor of 2 (all the step checks need)."""
-    from reconstruct.shot import load_shot
-    from reconstruct.simulate import simulate
+    from reconstruct.inputs.shot import load_shot
+    from reconstruct.flight.simulate import simulate
     s = load_shot(CASES / SHOT)
     est = limits.check_shot_numerics(s)
     tr = simulate(s)

@@ -6,13 +6,14 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from reconstruct import aero as aeromod
-from reconstruct import bullets, drag
-from reconstruct.atmosphere import StandardAtmosphere
-from reconstruct.shot import Launch, ModelSettings, Shot
-from reconstruct.simulate import simulate
-from reconstruct.solvers.mpm import litz_spin_drift, simulate_mpm
-from reconstruct.stability import miller_sg_for
+from reconstruct.physics import aero as aeromod
+from reconstruct.projectiles import bullets
+from reconstruct.physics import drag
+from reconstruct.physics.atmosphere import StandardAtmosphere
+from reconstruct.inputs.shot import Launch, ModelSettings, Shot
+from reconstruct.flight.simulate import simulate
+from reconstruct.flight.solvers.mpm import litz_spin_drift, simulate_mpm
+from reconstruct.physics.stability import miller_sg_for
 
 AERO = aeromod.mccoy_308_168()
 RANGES = (300.0, 600.0, 900.0)

@@ -4,7 +4,7 @@
 import pytest
 
 from reconstruct.errors import InputError
-from reconstruct.observations import (ANCHORS, SigmaDefaults, load_session, parse_observation_rows)
+from reconstruct.inputs.observations import (ANCHORS, SigmaDefaults, load_session, parse_observation_rows)
 
 SESSION = """
 title = "t"

@@ -21,7 +21,9 @@ from pathlib import Path
 
 import pytest
 
-from reconstruct import cli, outputs
+from reconstruct import cli
+
+from reconstruct.output import outputs
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = ROOT / "cases"
@@ -68,14 +70,14 @@ def no_work(monkeypatch):
     """The computation of every command fails the test if it starts (refusals come before any work)."""
     def refuse(*a, **k):
         raise AssertionError("work started before the outputs were checked")
-    import reconstruct.diagnose
-    import reconstruct.firing_table
+    import reconstruct.diagnosis.diagnose
+    import reconstruct.firing.firing_table
     import reconstruct.inverse
-    import reconstruct.simulate
+    import reconstruct.flight.simulate
     monkeypatch.setattr(reconstruct.inverse, "solve", refuse)
-    monkeypatch.setattr(reconstruct.simulate, "simulate", refuse)
-    monkeypatch.setattr(reconstruct.diagnose, "diagnose", refuse)
-    monkeypatch.setattr(reconstruct.firing_table, "compute", refuse)
+    monkeypatch.setattr(reconstruct.flight.simulate, "simulate", refuse)
+    monkeypatch.setattr(reconstruct.diagnosis.diagnose, "diagnose", refuse)
+    monkeypatch.setattr(reconstruct.firing.firing_table, "compute", refuse)
 
 
 def run(*args) -> int:
@@ -139,7 +141,7 @@ def test_a_terrain_file_is_an_input_of_solve(work, no_work, capsys):
 
 
 def test_a_bullet_file_of_a_user_database_is_an_input(work, no_work, capsys, monkeypatch):
-    from reconstruct import bullets
+    from reconstruct.projectiles import bullets
     db = work / "mydb"
     db.mkdir()
     src = bullets.entry_path("litz-308-175-smk-g7").read_text()
@@ -336,7 +338,7 @@ def test_a_failing_rename_in_the_commit_is_undone(work, capsys, monkeypatch):
 
 
 def test_a_failing_recording_leaves_nothing_new(work, capsys, monkeypatch):
-    from reconstruct import recording
+    from reconstruct.output import recording
 
     def broken(path, *a, **k):
         Path(path).write_bytes(b"partial")
@@ -355,7 +357,8 @@ def test_a_failing_recording_leaves_nothing_new(work, capsys, monkeypatch):
 # ---------------------------------------------------------------------------------------------------------------
 SLOW_TEXT = textwrap.dedent("""
     import os, sys, time
-    from reconstruct import cli, outputs
+    from reconstruct import cli
+    from reconstruct.output import outputs
     real, calls = outputs._write_all, []
     def slow(fd, data):            # the second output: half written, then a pause in which the signal comes
         calls.append(1)
@@ -370,7 +373,7 @@ SLOW_TEXT = textwrap.dedent("""
 
 SLOW_RRD = textwrap.dedent("""
     import os, sys, time
-    import reconstruct.recording_case as rc
+    import reconstruct.output.recording_case as rc
     from reconstruct import cli
     def slow(path, *a, **k):       # runs in the forked writer: some bytes, then a pause
         with open(path, "wb") as fh:
@@ -423,7 +426,7 @@ def test_a_signal_while_the_recording_is_written_leaves_nothing(work, sig, code)
 
 
 def test_an_interrupt_after_the_commit_says_what_was_written(monkeypatch, capsys, work):
-    import reconstruct.cli_solve as cs
+    import reconstruct.cli.solve as cs
 
     def interrupted(*a, **k):     # Ctrl-C while the summary prints: the outputs are already complete
         os.kill(os.getpid(), signal.SIGINT)
@@ -507,7 +510,7 @@ def test_the_recording_writer_reports_a_full_disk(small_disk, monkeypatch):
     """rerun only says its writer stopped; the one line says why (through the forked writer, as commands do)."""
     import numpy as np
 
-    from reconstruct import recording
+    from reconstruct.output import recording
     monkeypatch.setattr(recording, "FLUSH_TIMEOUT_S", 5.0)
 
     def write(path):
@@ -560,8 +563,8 @@ def test_an_isolated_writer_reports_its_os_error(tmp_path):
 # the single-file writers the TUI uses still work
 # ---------------------------------------------------------------------------------------------------------------
 def test_single_file_writers_still_work(tmp_path):
-    from reconstruct.recording import atomic_recording, entity_paths
-    from reconstruct.report import atomic_write_text
+    from reconstruct.output.recording import atomic_recording, entity_paths
+    from reconstruct.output.report import atomic_write_text
     atomic_write_text(tmp_path / "a.txt", "hello")
     assert (tmp_path / "a.txt").read_text() == "hello"
     os.chmod(tmp_path / "a.txt", 0o640)
@@ -580,10 +583,10 @@ def test_single_file_writers_still_work(tmp_path):
 # the loaders list every file they read (provenance), and every such file is protected
 # ---------------------------------------------------------------------------------------------------------------
 def test_the_loaders_list_bullet_profile_and_observation_files(work):
-    from reconstruct import bullets
-    from reconstruct.observations import load_session
-    from reconstruct.scene import load_case
-    from reconstruct.shot import load_shot
+    from reconstruct.projectiles import bullets
+    from reconstruct.inputs.observations import load_session
+    from reconstruct.inputs.scene import load_case
+    from reconstruct.inputs.shot import load_shot
     bullet_file = str(bullets.entry_path("litz-308-175-smk-g7"))
     ses = load_session(work / SESSION)
     assert str(work / OBS) in ses.inputs and bullet_file in ses.inputs

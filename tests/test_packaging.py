@@ -45,7 +45,7 @@ def test_resources_hold_the_database_examples_and_stylesheet():
     db = resources.files("reconstruct._bullets_db")
     assert sorted(p.name for p in db.iterdir() if p.name.endswith(".toml")) == \
         sorted(p.name for p in (ROOT / "bullets_db").glob("*.toml"))
-    from reconstruct.examples import example_files
+    from reconstruct.inputs.examples import example_files
     assert example_files() == example_files_in_checkout()
     assert any(str(p).startswith("sessions/") and p.suffix == ".csv" for p in example_files())
     assert resources.files("reconstruct.tui").joinpath("app.tcss").is_file()
@@ -77,7 +77,7 @@ def test_examples_copies_cases_sessions_and_data(tmp_path):
         assert (target / f).read_bytes() == (ROOT / "cases" / f).read_bytes()
     assert not (target / "__init__.py").exists()
     # the copied session finds its CSV and runs where it was copied to
-    from reconstruct.observations import load_session
+    from reconstruct.inputs.observations import load_session
     assert load_session(target / "sessions" / "radar_308_crosswind.toml")
 
 

@@ -3,15 +3,15 @@
 import numpy as np
 import pytest
 
-from reconstruct import drag
-from reconstruct.atmosphere import ConstantAtmosphere, StandardAtmosphere
-from reconstruct.integrate import integrate
-from reconstruct.projectile import Projectile
-from reconstruct.shot import Launch, ModelSettings, Shot
-from reconstruct.simulate import simulate
-from reconstruct.solvers.point_mass import OMEGA_EARTH, PointMass, PointMass2D
+from reconstruct.physics import drag
+from reconstruct.physics.atmosphere import ConstantAtmosphere, StandardAtmosphere
+from reconstruct.flight.integrate import integrate
+from reconstruct.projectiles.projectile import Projectile
+from reconstruct.inputs.shot import Launch, ModelSettings, Shot
+from reconstruct.flight.simulate import simulate
+from reconstruct.flight.solvers.point_mass import OMEGA_EARTH, PointMass, PointMass2D
 from reconstruct.units import GRAIN, INCH
-from reconstruct.wind import ConstantWind, LayeredWind
+from reconstruct.physics.wind import ConstantWind, LayeredWind
 
 
 def b308():
@@ -100,7 +100,7 @@ def test_vacuum_range_with_simulate():
 
 
 def test_plane_event_wall():
-    from reconstruct.simulate import plane_event
+    from reconstruct.flight.simulate import plane_event
     p, atm = b308(), StandardAtmosphere()
     model = PointMass(p, atm)
     # a wall at 300 m, tilted 30 deg from vertical, facing the shooter
@@ -115,7 +115,7 @@ def test_plane_event_wall():
 
 def test_profile_wind_from_radiosonde(tmp_path):
     from pathlib import Path
-    from reconstruct.shot import load_shot
+    from reconstruct.inputs.shot import load_shot
     csv = Path(__file__).resolve().parent.parent / "cases" / "data" / "radiosonde_example.csv"
     f = tmp_path / "s.toml"
     f.write_text(f'bullet = "B2"\n[launch]\nmuzzle_velocity = "2800 ft/s"\nquadrant_elevation = "30 deg"\nazimuth = "55 deg"\n'

@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
-from reconstruct import bullets
-from reconstruct.atmosphere import StandardAtmosphere, StationAtmosphere
-from reconstruct.integrate import Event, integrate
-from reconstruct.simulate import initial_state
-from reconstruct.solvers import point_mass_fast as fast
-from reconstruct.solvers.point_mass import PointMass
-from reconstruct.wind import ConstantWind
+from reconstruct.projectiles import bullets
+from reconstruct.physics.atmosphere import StandardAtmosphere, StationAtmosphere
+from reconstruct.flight.integrate import Event, integrate
+from reconstruct.flight.simulate import initial_state
+from reconstruct.flight.solvers import point_mass_fast as fast
+from reconstruct.flight.solvers.point_mass import PointMass
+from reconstruct.physics.wind import ConstantWind
 
 pytestmark = pytest.mark.skipif(not fast.available(), reason="numba not installed")
 

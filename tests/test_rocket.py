@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from reconstruct.atmosphere import ConstantAtmosphere, StandardAtmosphere
+from reconstruct.physics.atmosphere import ConstantAtmosphere, StandardAtmosphere
 from reconstruct.errors import InputError
-from reconstruct.motor import Motor, motor_from_table
-from reconstruct.rocket import Factors, seed000_rocket
-from reconstruct.solvers.six_dof import Environment, run_rocket_batch
+from reconstruct.physics.motor import Motor, motor_from_table
+from reconstruct.projectiles.rocket import Factors, seed000_rocket
+from reconstruct.flight.solvers.six_dof import Environment, run_rocket_batch
 
 TABLE4_SIM_VBO = {45.6: 662.67, 25.3: 669.6, 28.7: 668.0}
 
@@ -87,8 +87,8 @@ def test_motor_bad_input_names_field():
 
 
 def test_simulate_rocket_from_shot(tmp_path):
-    from reconstruct.shot import load_shot
-    from reconstruct.solvers.six_dof import simulate_rocket
+    from reconstruct.inputs.shot import load_shot
+    from reconstruct.flight.solvers.six_dof import simulate_rocket
     p = tmp_path / "r.toml"
     p.write_text('bullet = "rocket-122mm-cargo"\n[launch]\nmuzzle_velocity = "26.7 m/s"\nquadrant_elevation = "45.6 deg"\n')
     tr = simulate_rocket(load_shot(p), fuse_time=40.0)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from reconstruct.errors import InputError
-from reconstruct.scene import (Evidence, case_from_dict, direction_from_angles, ellipse_direction, incidence_angle,
+from reconstruct.inputs.scene import (Evidence, case_from_dict, direction_from_angles, ellipse_direction, incidence_angle,
                                load_case, perturb_directions)
 
 PROJ = {"mass": "124 gr", "diameter": "0.355 in", "bc": 0.15, "drag_function": "G1"}
@@ -183,7 +183,7 @@ def test_bad_bullet_lists_name_the_field(mutate, field):
 # ---------------------------------------------------------------------------------------------------------------
 from pathlib import Path  # noqa: E402
 
-from reconstruct.scene import load_terrain  # noqa: E402
+from reconstruct.inputs.scene import load_terrain  # noqa: E402
 
 DATA = Path(__file__).parent.parent / "cases" / "data"
 

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from dataclasses import replace
 
-from reconstruct.shot import load_shot
-from reconstruct.simulate import _compiled_eligible, replace_model, simulate
-from reconstruct.solvers import point_mass_fast as fast
+from reconstruct.inputs.shot import load_shot
+from reconstruct.flight.simulate import _compiled_eligible, replace_model, simulate
+from reconstruct.flight.solvers import point_mass_fast as fast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from reconstruct import drag
-from reconstruct.atmosphere import ConstantAtmosphere, StandardAtmosphere
+from reconstruct.physics import drag
+from reconstruct.physics.atmosphere import ConstantAtmosphere, StandardAtmosphere
 from reconstruct.cli import app
-from reconstruct.projectile import Projectile
-from reconstruct.shot import Launch, ModelSettings, Shot
-from reconstruct.simulate import NO_GROUND_DEPTH_M, simulate
+from reconstruct.projectiles.projectile import Projectile
+from reconstruct.inputs.shot import Launch, ModelSettings, Shot
+from reconstruct.flight.simulate import NO_GROUND_DEPTH_M, simulate
 
 runner = CliRunner()
 G = 9.80665
@@ -163,8 +163,8 @@ def test_max_time_and_max_range_name_themselves():
 
 
 def test_six_dof_continues_below_like_a_deep_ground():
-    from reconstruct import aero as aeromod
-    from reconstruct.solvers import six_dof as S
+    from reconstruct.physics import aero as aeromod
+    from reconstruct.flight.solvers import six_dof as S
     a = aeromod.mccoy_308_168()
     m, d = 168 * 6.479891e-5, a.diameter
     p = Projectile("McCoy .308 168 gr", m, d, drag.from_table(*a.tables["CD0"], interpolation="linear"), twist=0.3048)
@@ -274,7 +274,7 @@ def test_firing_table_default_elevations_artillery(tmp_path):
 
 
 def test_firing_table_says_when_the_default_set_stops_short(tmp_path):
-    from reconstruct import firing_table as ft
+    from reconstruct.firing import firing_table as ft
     f = tmp_path / "ft.toml"
     f.write_text(FT_SMALL)
     shot, spec = ft.load_input(f)
@@ -284,7 +284,7 @@ def test_firing_table_says_when_the_default_set_stops_short(tmp_path):
 
 
 def test_firing_table_rocket_gets_the_artillery_set(tmp_path):
-    from reconstruct import firing_table as ft
+    from reconstruct.firing import firing_table as ft
     f = tmp_path / "ft.toml"
     f.write_text('bullet = "rocket-122mm-cargo"\n[launch]\nmuzzle_velocity = "26.7 m/s"\n')
     _, spec = ft.load_input(f)

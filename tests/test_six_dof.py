@@ -6,14 +6,15 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from reconstruct import aero as aeromod
-from reconstruct import bullets, drag
-from reconstruct import stability as st
-from reconstruct.atmosphere import StandardAtmosphere
-from reconstruct.shot import Launch, ModelSettings, Shot
-from reconstruct.simulate import simulate
-from reconstruct.solvers import six_dof as S
-from reconstruct.solvers.mpm import litz_spin_drift, simulate_mpm
+from reconstruct.physics import aero as aeromod
+from reconstruct.projectiles import bullets
+from reconstruct.physics import drag
+from reconstruct.physics import stability as st
+from reconstruct.physics.atmosphere import StandardAtmosphere
+from reconstruct.inputs.shot import Launch, ModelSettings, Shot
+from reconstruct.flight.simulate import simulate
+from reconstruct.flight.solvers import six_dof as S
+from reconstruct.flight.solvers.mpm import litz_spin_drift, simulate_mpm
 
 AERO = aeromod.mccoy_308_168()
 V0 = 2600 * 0.3048
@@ -136,7 +137,7 @@ def test_spin_drift_6dof_mpm_litz():
 
 
 def test_seed003_comparison_rows():
-    from reconstruct import validation_seed003 as v
+    from reconstruct.validation import validation_seed003 as v
     rows = v.compare(elevations=(1,), models=("6dof", "point-mass"))
     assert all(set(r) >= {"quantity", "paper", "ours", "diff"} for r in rows)
     by = {(r["quantity"], r["model"]): r for r in rows}
@@ -150,7 +151,7 @@ def test_seed003_comparison_rows():
 
 @pytest.mark.slow
 def test_seed003_all_elevations_point_mass_like():
-    from reconstruct import validation_seed003 as v
+    from reconstruct.validation import validation_seed003 as v
     rows = v.compare(models=("mpm",))
     for r in rows:
         if r["model"] == "mpm" and ("range_m" in r["quantity"] or "apex_m" in r["quantity"]):

@@ -6,9 +6,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from reconstruct import aero as aeromod
-from reconstruct import stability as st
-from reconstruct.atmosphere import StandardAtmosphere
+from reconstruct.physics import aero as aeromod
+from reconstruct.physics import stability as st
+from reconstruct.physics.atmosphere import StandardAtmosphere
 
 REF = Path(aeromod.__file__).resolve().parent / "data" / "reference"  # packaged copy of ../shared/reference
 FT = 0.3048
@@ -86,7 +86,7 @@ def test_convention_conversions():
 
 
 def test_stability_report_warns():
-    from reconstruct import bullets
+    from reconstruct.projectiles import bullets
     proj = bullets.load("mccoy-308-168-sierra-m852")
     atm = StandardAtmosphere()
     a = aeromod.mccoy_308_168()

@@ -17,7 +17,7 @@ import pytest
 pytest.importorskip("textual")
 pytest.importorskip("textual_plotext")
 
-from reconstruct.scene import load_case  # noqa: E402
+from reconstruct.inputs.scene import load_case  # noqa: E402
 from reconstruct.tui import adapters  # noqa: E402
 from reconstruct.tui.app import ReconstructApp  # noqa: E402
 from reconstruct.tui.widgets.fields import Field  # noqa: E402
@@ -415,7 +415,7 @@ def test_diagnose_names_the_cause_accepts_and_exports(tmp_path):
                 app.screen.query_one("#path").value = str(tmp_path / name)
                 await pilot.press("enter")
                 await pilot.pause()
-            from reconstruct.model_file import read_model_file
+            from reconstruct.inputs.model_file import read_model_file
             ext = read_model_file(tmp_path / "model.toml")
             assert [e.name for e in ext.effects] == ["drag_scale"]
             report = (tmp_path / "report.md").read_text()
@@ -486,7 +486,7 @@ def test_cli_command_registers_and_checks_its_argument(tmp_path):
     import typer
     from typer.testing import CliRunner
 
-    from reconstruct.cli_tui import register
+    from reconstruct.cli.tui import register
     app = typer.Typer()
     register(app)
 

@@ -447,7 +447,7 @@ def test_report_sha256_list_equals_the_cli_report(tmp_path):
 
 
 def test_edited_case_report_lists_the_bullet_file_and_the_edited_document():
-    from reconstruct.scene import load_case
+    from reconstruct.inputs.scene import load_case
     cli_inputs = load_case(CASE).inputs
     doc = adapters.read_doc(CASE)
     doc["case"]["title"] = "edited"

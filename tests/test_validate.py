@@ -4,7 +4,7 @@ import json
 
 from typer.testing import CliRunner
 
-from reconstruct import validate
+from reconstruct.validation import validate
 from reconstruct.cli import app
 
 

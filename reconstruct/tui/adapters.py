@@ -16,8 +16,8 @@ from typing import Callable
 
 import numpy as np
 
-from ..bullets import CATEGORIES
-from ..errors import InputError
+from reconstruct.projectiles.bullets import CATEGORIES
+from reconstruct.errors import InputError
 
 # --------------------------------------------------------------------------------------------------------------
 # Files: what kind of TOML is this, reading, writing
@@ -26,12 +26,12 @@ from ..errors import InputError
 
 def cases_dir() -> Path:
     """The shipped examples (inside the installed package; `reconstruct examples DIR` copies them out to edit)."""
-    from ..examples import examples_dir
+    from reconstruct.inputs.examples import examples_dir
     return examples_dir()
 
 
 def read_doc(path) -> dict:
-    from ..shot import read_toml
+    from reconstruct.inputs.shot import read_toml
     return read_toml(path)
 
 
@@ -42,12 +42,12 @@ def load_file(path) -> tuple[str, dict]:
     doc = read_doc(path)
     kind = doc_kind(doc)
     if kind == "case":
-        from ..scene import load_case
+        from reconstruct.inputs.scene import load_case
         load_case(path)
     elif kind == "session":
         load_session(path)
     else:
-        from ..shot import load_shot
+        from reconstruct.inputs.shot import load_shot
         load_shot(path)
     return kind, doc
 
@@ -66,11 +66,11 @@ def case_inputs(doc: dict, source, base_dir: Path | None = None) -> list[str]:
     the case file (when ``source`` is the saved file), the bullet database files, a terrain grid, an atmosphere
     profile. The edited-document hash is added by case_provenance."""
     if source and Path(source).is_file() and _plain(doc) == read_doc(source):
-        from ..scene import load_case
+        from reconstruct.inputs.scene import load_case
         return list(load_case(source).inputs)
     # an edited (or never saved) document: what load_case would add to the case file, from the document itself
     case = parse_case(doc, source, base_dir)
-    from .. import bullets
+    from reconstruct.projectiles import bullets
     out = []
     bid = doc.get("bullet")
     for b in (bid if isinstance(bid, list) else [bid]):
@@ -180,7 +180,7 @@ def save_doc(doc: dict, path, header: str | None = None) -> Path:
     """Write a document atomically (whole file or nothing); checks that it reads back to the same data."""
     import tomllib
 
-    from ..report import atomic_write_text
+    from reconstruct.output.report import atomic_write_text
     text = dumps_toml(doc, header)
     if tomllib.loads(text) != _plain(doc):
         raise ValueError("internal error: the TOML written would not read back to the same data")
@@ -217,7 +217,7 @@ def check_field(text: str, kind: str, field: str) -> tuple[object, str | None]:
     kinds: a units.KINDS kind ("velocity", "angle", "length", ...) keeps the text as typed (units at the edges);
     "vec3:<kind>" / "range2:<kind>" split on commas; "bare" a number; "int"; "text"; "percent".
     """
-    from ..units import percent, to_si
+    from reconstruct.units import percent, to_si
     text = text.strip()
     src = "form"
     try:
@@ -234,7 +234,7 @@ def check_field(text: str, kind: str, field: str) -> tuple[object, str | None]:
             except ValueError:
                 raise InputError(src, field, "a bare number", text) from None
         if kind == "bullet":
-            from .. import bullets
+            from reconstruct.projectiles import bullets
             try:
                 return bullets.resolve_id(text), None
             except KeyError:
@@ -334,7 +334,7 @@ BULLET_CATEGORIES = CATEGORIES  # the picker's group order
 
 
 def bullet_rows() -> list[dict]:
-    from .. import bullets
+    from reconstruct.projectiles import bullets
     rows = []
     for b in bullets.list_ids():
         try:
@@ -345,7 +345,7 @@ def bullet_rows() -> list[dict]:
 
 
 def bullet_rows_by_id(bullet_id: str) -> dict:
-    from .. import bullets
+    from reconstruct.projectiles import bullets
     return bullets.summary_row(bullet_id)
 
 
@@ -384,14 +384,14 @@ def filter_bullets(rows: list[dict], query: str) -> list[dict]:
 # Simulate
 # --------------------------------------------------------------------------------------------------------------
 def solvers() -> tuple[str, ...]:
-    from ..shot import SOLVERS
+    from reconstruct.inputs.shot import SOLVERS
     return tuple(SOLVERS)
 
 
 def simulate_doc(doc: dict, solver: str | None = None, source: str = "TUI simulate form"):
     """Build a Shot from a SHOT document (as the CLI does) and simulate it; returns (shot, trajectory)."""
-    from ..shot import shot_from_dict
-    from ..simulate import simulate
+    from reconstruct.inputs.shot import shot_from_dict
+    from reconstruct.flight.simulate import simulate
     d = copy.deepcopy(doc)
     if solver:
         d.setdefault("model", {})["solver"] = solver
@@ -404,12 +404,12 @@ def simulate_doc(doc: dict, solver: str | None = None, source: str = "TUI simula
 
 
 def write_trajectories_rrd(path, trajectories: dict, provenance: dict | None = None):
-    from ..recording import write_trajectories
+    from reconstruct.output.recording import write_trajectories
     write_trajectories(path, trajectories, provenance=provenance)
 
 
 def entity_paths(path) -> set[str]:
-    from ..recording import entity_paths as ep
+    from reconstruct.output.recording import entity_paths as ep
     return ep(path)
 
 
@@ -417,7 +417,7 @@ def entity_paths(path) -> set[str]:
 # Cases and the inverse solver
 # --------------------------------------------------------------------------------------------------------------
 def parse_case(doc: dict, source: str | None = None, base_dir: Path | None = None):
-    from ..scene import case_from_dict
+    from reconstruct.inputs.scene import case_from_dict
     return case_from_dict(copy.deepcopy(doc), source or "case form", base_dir)
 
 
@@ -466,7 +466,7 @@ def solve_case(doc: dict, *, samples: int, seed: int | None, progress: Callable[
     case = parse_case(doc, source, base_dir)
     saved = bool(source and Path(source).is_file() and not edited and _plain(doc) == read_doc(source))
     case.inputs = case_inputs(doc, source if saved else None, base_dir)
-    from .. import inverse
+    from reconstruct import inverse
     res = _solve_with_inverse(inverse, case, samples, seed, progress)
     if not saved:
         res.document_sha256 = hashlib.sha256(dumps_toml(doc).encode()).hexdigest()
@@ -578,7 +578,7 @@ def _fmt(v, spec=".1f"):
 
 def case_provenance(result: SolveResult) -> dict:
     """Provenance as `reconstruct solve` writes it (inputs' SHA-256, seed, settings, time)."""
-    from ..report import provenance
+    from reconstruct.output.report import provenance
     case = result.case
     raw = result.raw
     settings = {"model": "point-mass", "interface": "tui"}
@@ -601,14 +601,14 @@ EDITED_DOC = "(the case as edited in the TUI, not saved)"
 
 
 def case_report(result: SolveResult, doc_source: str | None = None) -> str:
-    """The Markdown report of reconstruct.case_report (the same as `reconstruct solve --report`)."""
-    from ..case_report import markdown
+    """The Markdown report of reconstruct.output.case_report (the same as `reconstruct solve --report`)."""
+    from reconstruct.output.case_report import markdown
     return markdown(result.raw, case_provenance(result))
 
 
 def export_case_rrd(result: SolveResult, path, report_text: str | None = None) -> Path:
-    """The recording of reconstruct.recording_case (the same as `reconstruct solve --rrd`)."""
-    from ..recording_case import write_case_recording
+    """The recording of reconstruct.output.recording_case (the same as `reconstruct solve --rrd`)."""
+    from reconstruct.output.recording_case import write_case_recording
     prov = case_provenance(result)
     text = report_text if report_text is not None else case_report(result)
     write_case_recording(path, result.raw, text, prov, seed=result.raw.summary["samples"]["seed"])
@@ -616,7 +616,7 @@ def export_case_rrd(result: SolveResult, path, report_text: str | None = None) -
 
 
 def write_text(path, text: str) -> Path:
-    from ..report import atomic_write_text
+    from reconstruct.output.report import atomic_write_text
     atomic_write_text(path, text)
     return Path(path)
 
@@ -625,7 +625,7 @@ def write_text(path, text: str) -> Path:
 # Diagnosis
 # --------------------------------------------------------------------------------------------------------------
 def load_session(path):
-    from ..observations import load_session as ls
+    from reconstruct.inputs.observations import load_session as ls
     return ls(path)
 
 
@@ -633,7 +633,7 @@ def load_session(path):
 class DiagnoseView:
     """A diagnosis as the Diagnose screen shows it."""
     session: object
-    result: dict                    # reconstruct.diagnose.to_json(...)
+    result: dict                    # reconstruct.diagnosis.diagnose.to_json(...)
     distance: np.ndarray            # (n,) downrange distance of each observation row (measured or predicted), m
     observed: np.ndarray            # (n, 5) t, x, y, z, v
     nominal: np.ndarray             # (n, 5) predictions of the nominal model
@@ -646,10 +646,10 @@ class DiagnoseView:
 
 def diagnose_session(session, *, effects: list[str] | None = None, accept_all: bool = False,
                      progress: Callable[[str], None] | None = None) -> DiagnoseView:
-    """reconstruct.diagnose.diagnose on a session, as `reconstruct diagnose` runs it; ``effects`` restricts the
+    """reconstruct.diagnosis.diagnose.diagnose on a session, as `reconstruct diagnose` runs it; ``effects`` restricts the
     candidates, ``accept_all`` accepts the best of them whatever its evidence (the user chose it)."""
-    from .. import diagnose as dg
-    from ..report import provenance
+    from reconstruct.diagnosis import diagnose as dg
+    from reconstruct.output.report import provenance
     kw = {}
     if accept_all:
         kw.update(threshold=-1e300, max_effects=max(1, len(effects or [])))
@@ -693,19 +693,19 @@ def candidate_rows(result: dict) -> list[tuple]:
 
 
 def diagnose_report(view: DiagnoseView) -> str:
-    """The Markdown report of reconstruct.diagnose_report (as `reconstruct diagnose --report`)."""
-    from ..diagnose_report import markdown
+    """The Markdown report of reconstruct.output.diagnose_report (as `reconstruct diagnose --report`)."""
+    from reconstruct.output.diagnose_report import markdown
     return markdown(view.raw)
 
 
 def diagnose_model_file(view: DiagnoseView) -> str:
-    """The extended model file of reconstruct.model_file (as `reconstruct diagnose --model-file-out`)."""
-    from ..model_file import dumps
+    """The extended model file of reconstruct.inputs.model_file (as `reconstruct diagnose --model-file-out`)."""
+    from reconstruct.inputs.model_file import dumps
     return dumps(view.raw)
 
 
 def diagnose_rrd(view: DiagnoseView, path) -> Path:
-    """The recording of reconstruct.recording_diagnose (as `reconstruct diagnose --rrd`)."""
-    from ..recording_diagnose import write_diagnosis
+    """The recording of reconstruct.output.recording_diagnose (as `reconstruct diagnose --rrd`)."""
+    from reconstruct.output.recording_diagnose import write_diagnosis
     write_diagnosis(path, view.raw, diagnose_report(view))
     return Path(path)

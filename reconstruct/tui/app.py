@@ -14,14 +14,14 @@ from textual.binding import Binding
 from textual.screen import ModalScreen
 from textual.widgets import Input
 
-from ..errors import InputError
-from . import adapters
-from .screens.case import CaseScreen
-from .screens.diagnose import DiagnoseScreen
-from .screens.dialogs import Confirm, LoadError, OpenFile
-from .screens.help import HelpScreen
-from .screens.simulate import SimulateScreen, default_shot_doc
-from .screens.solve import SolveScreen
+from reconstruct.errors import InputError
+from reconstruct.tui import adapters
+from reconstruct.tui.screens.case import CaseScreen
+from reconstruct.tui.screens.diagnose import DiagnoseScreen
+from reconstruct.tui.screens.dialogs import Confirm, LoadError, OpenFile
+from reconstruct.tui.screens.help import HelpScreen
+from reconstruct.tui.screens.simulate import SimulateScreen, default_shot_doc
+from reconstruct.tui.screens.solve import SolveScreen
 
 SCREENS = ("case", "solve", "simulate", "diagnose")
 
@@ -202,7 +202,7 @@ class ReconstructApp(App):
 
     def action_field_enter(self) -> None:
         """Enter in a form field moves on to the next one (elsewhere Enter keeps its own meaning)."""
-        from .widgets.fields import Field
+        from reconstruct.tui.widgets.fields import Field
         w = self.focused
         if not isinstance(w, Input) or not any(isinstance(a, Field) for a in w.ancestors):
             raise SkipAction()           # a dialog's input, a table, a button: Enter is theirs

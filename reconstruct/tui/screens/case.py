@@ -2,7 +2,7 @@
 
 The screen edits ``app.doc`` (the case as the TOML document it will be saved as). Every field is checked as it is
 typed with the same parsers the files go through; the line above the footer says whether the whole case is ready
-to solve (it is read with ``reconstruct.scene.case_from_dict``, exactly as ``reconstruct solve`` reads a file).
+to solve (it is read with ``reconstruct.inputs.scene.case_from_dict``, exactly as ``reconstruct solve`` reads a file).
 """
 
 from __future__ import annotations
@@ -19,12 +19,12 @@ from textual.widget import Widget
 from textual.widgets import (Button, DataTable, Footer, Label, ListItem, ListView, Select, Static,
                              TabbedContent, TabPane)
 
-from .. import adapters
-from ..widgets.nav import NavBar
-from ..widgets.fields import Field, FieldChanged
-from .dialogs import BulletTable, Confirm, PathPrompt, PickBullet
+from reconstruct.tui import adapters
+from reconstruct.tui.widgets.nav import NavBar
+from reconstruct.tui.widgets.fields import Field, FieldChanged
+from reconstruct.tui.screens.dialogs import BulletTable, Confirm, PathPrompt, PickBullet
 
-from ...errors import InputError
+from reconstruct.errors import InputError
 
 
 def fid(key: str) -> str:

@@ -1,6 +1,6 @@
 """Diagnose screen: a model against measured data — residuals, candidate causes with evidence, accept, gain.
 
-Runs ``reconstruct.diagnose.diagnose`` on a session (SESSION.toml) in a worker, exactly as ``reconstruct diagnose``.
+Runs ``reconstruct.diagnosis.diagnose.diagnose`` on a session (SESSION.toml) in a worker, exactly as ``reconstruct diagnose``.
 """
 
 from __future__ import annotations
@@ -16,12 +16,12 @@ from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
 from textual.widgets import Button, DataTable, Footer, Static, TabbedContent, TabPane
 
-from ...errors import InputError
-from .. import adapters
-from ..widgets.nav import NavBar, cycle_tabs
-from ..widgets.fields import Field
-from ..widgets.plots import Plot
-from .dialogs import ask_output_path
+from reconstruct.errors import InputError
+from reconstruct.tui import adapters
+from reconstruct.tui.widgets.nav import NavBar, cycle_tabs
+from reconstruct.tui.widgets.fields import Field
+from reconstruct.tui.widgets.plots import Plot
+from reconstruct.tui.screens.dialogs import ask_output_path
 
 QUANTS = (("y", 2, "height", "m"), ("z", 3, "lateral", "m"), ("v", 4, "speed", "m/s"), ("t", 0, "time", "s"))
 

@@ -11,8 +11,8 @@ from textual.screen import ModalScreen
 from textual.widgets import Button, DataTable, Input, Label, OptionList, Static
 from textual.widgets.option_list import Option
 
-from ...errors import InputError
-from .. import adapters
+from reconstruct.errors import InputError
+from reconstruct.tui import adapters
 
 
 class PathPrompt(ModalScreen[Path | None]):

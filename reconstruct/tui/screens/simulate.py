@@ -1,7 +1,7 @@
 """Simulate screen: one shot with a chosen bullet, model and conditions; optionally a second model to compare.
 
-The form becomes a SHOT document and goes through ``reconstruct.shot.shot_from_dict`` and
-``reconstruct.simulate.simulate`` — the same calls as ``reconstruct simulate``.
+The form becomes a SHOT document and goes through ``reconstruct.inputs.shot.shot_from_dict`` and
+``reconstruct.flight.simulate.simulate`` — the same calls as ``reconstruct simulate``.
 """
 
 from __future__ import annotations
@@ -18,12 +18,12 @@ from textual.screen import Screen
 from textual.widgets import (Button, DataTable, Footer, Label, Select, Static, TabbedContent,
                              TabPane)
 
-from ...errors import InputError
-from .. import adapters
-from ..widgets.nav import NavBar, cycle_tabs
-from ..widgets.fields import Field
-from ..widgets.plots import Plot
-from .dialogs import PickBullet, ask_output_path
+from reconstruct.errors import InputError
+from reconstruct.tui import adapters
+from reconstruct.tui.widgets.nav import NavBar, cycle_tabs
+from reconstruct.tui.widgets.fields import Field
+from reconstruct.tui.widgets.plots import Plot
+from reconstruct.tui.screens.dialogs import PickBullet, ask_output_path
 
 FORM = [
     # (label, key in the shot doc, kind, optional, placeholder)
@@ -257,7 +257,7 @@ class SimulateScreen(Screen):
             return
 
         def chosen(path: Path) -> None:
-            from ...report import provenance
+            from reconstruct.output.report import provenance
             shot = next(iter(self.results.values()))[0]
             prov = provenance(list(shot.inputs) + ([str(self.app.shot_path)] if self.app.shot_path else []),
                               settings={"solvers": list(self.results)})

@@ -18,12 +18,12 @@ from textual.screen import Screen
 from textual.widgets import Button, DataTable, Footer, ProgressBar, Static
 from textual.worker import Worker, WorkerState, get_current_worker
 
-from ...errors import InputError
-from .. import adapters
-from ..widgets.nav import NavBar
-from ..widgets.fields import Field
-from ..widgets.plots import Plot
-from .dialogs import ask_output_path
+from reconstruct.errors import InputError
+from reconstruct.tui import adapters
+from reconstruct.tui.widgets.nav import NavBar
+from reconstruct.tui.widgets.fields import Field
+from reconstruct.tui.widgets.plots import Plot
+from reconstruct.tui.screens.dialogs import ask_output_path
 
 
 class SolveScreen(Screen):

@@ -12,7 +12,7 @@ from textual.message import Message
 from textual.validation import ValidationResult, Validator
 from textual.widgets import Input, Label, Static
 
-from ..adapters import check_field, format_field
+from reconstruct.tui.adapters import check_field, format_field
 
 
 class _Check(Validator):

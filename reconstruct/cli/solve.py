@@ -1,0 +1,218 @@
+"""`reconstruct solve CASE.toml`: the inverse solve on the command line (registered into the main typer app).
+
+Exit codes: 0 a result; 3 a result that is a contradiction (the evidence and constraints cannot all hold; outputs are
+still written and say so); 2 bad input (a message naming the file, the item and the field on stderr; nothing written).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import sys
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from reconstruct.errors import InputError
+
+MODELS = ("point-mass", "mpm", "6dof")
+CSV_COLUMNS = ["e_m", "n_m", "u_m", "weight", "branch", "sample", "range_m", "muzzle_height_m",
+               "quadrant_elevation_deg", "azimuth_deg", "time_of_flight_s", "impact_speed_mps", "muzzle_velocity_mps",
+               "impact_e_m", "impact_n_m", "impact_u_m", "impact_azimuth_deg", "impact_path_angle_deg"]
+
+
+def samples_csv(res) -> str:
+    sol = res.solutions
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    cols = [c for c in CSV_COLUMNS if c in sol] + [c for c in ("wind_e_mps", "wind_n_mps", "wind_u_mps") if c in sol] + (["bullet"] if "bullet" in sol else [])
+    w.writerow(cols)
+    if sol:
+        m = np.isfinite(sol["e_m"])
+        data = [np.asarray(sol[c])[m] for c in cols]
+        for row in zip(*data, strict=True):
+            w.writerow([f"{v:.6g}" if isinstance(v, (float, np.floating)) else int(v) for v in row])
+    return buf.getvalue()
+
+
+def run_solve(case_file: Path, *, samples=None, seed=None, model="point-mass", rrd=None, report_md=None,
+              json_out=False, samples_out=None, model_file=None, refine_candidates=None, console_out: Console | None = None, console_err: Console | None = None,
+              command: list[str] | None = None) -> int:
+    from reconstruct.cli import common as cli_common
+    from reconstruct.output import report
+    from reconstruct.output.case_report import markdown
+    from reconstruct.inverse import solve
+    from reconstruct.inputs.scene import load_case
+
+    out = console_out or Console()
+    err = console_err or cli_common.err   # one line per error off a terminal, not wrapped at 80 columns
+    from reconstruct.output.outputs import OutputSet
+    outs = OutputSet("solve")   # from here on every file read counts as an input no output may replace
+    try:
+        if model not in MODELS:
+            raise InputError("command line", "--model", "one of " + ", ".join(MODELS) +
+                             " (mpm / 6dof: point-mass solve, then refinement of the final candidates)", model)
+        if refine_candidates is not None and not 8 <= refine_candidates <= 5000:
+            raise InputError("command line", "--refine-candidates", "an integer between 8 and 5000", refine_candidates)
+        if samples is not None and not 100 <= samples <= 10_000_000:
+            raise InputError("command line", "--samples", "an integer between 100 and 10 000 000", samples)
+        if seed is not None and seed < 0:
+            raise InputError("command line", "--seed", "a non-negative integer", seed)
+        case = load_case(case_file)
+        ext_notes = []
+        if model_file is not None:
+            if len(getattr(case, "bullets", None) or []) > 1:
+                raise InputError("command line", "--model-file", "a case with a single bullet (this case lists "
+                                 f"{len(case.bullets)} possible bullets)", str(model_file))
+            from reconstruct.inputs.model_file import apply_to_case, read_model_file
+            case, ext_notes = apply_to_case(case, read_model_file(model_file))
+            case.inputs = list(case.inputs) + [str(model_file)]
+        if model != "point-mass":
+            from reconstruct.inverse import refinement_inputs
+            refinement_inputs(case, model)
+        # the outputs are checked once the inputs are known, before any work
+        outs.add_inputs({str(case_file): "case file", **({str(model_file): "model file"} if model_file else {})})
+        if case.constraints.terrain is not None:
+            outs.add_inputs({case.constraints.terrain.path: "terrain grid (constraints.terrain)"})
+        outs.add_inputs(case.inputs, "case input (bullet, terrain, profile or drag file)")
+        if json_out:
+            outs.claim_stdout("--json")
+        outs.add("--report", report_md, text=True)
+        outs.add("--rrd", rrd)
+        outs.add("--samples-out", samples_out, text=True)
+    except InputError as exc:
+        outs.abort()
+        from rich.markup import escape
+        err.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False)  # [solver] printed literally
+        if json_out:
+            cli_common.print_json_error(exc)
+        return cli_common.EXIT_INPUT
+
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+    with outs, Progress(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(), console=err,
+                        transient=True, disable=not err.is_terminal) as bar:
+        task = bar.add_task("solving", total=1.0)
+
+        def progress(stage, frac):
+            bar.update(task, description=stage, completed=frac)
+
+        res = solve(case, samples, seed, progress=progress, model=model, refine_candidates=refine_candidates)
+        bar.stop()
+
+        prov = report.provenance(case.inputs, seed=res.summary["samples"]["seed"], command=command, settings={
+            "model": model, "method": res.numerics.get("method"), "dt_s": res.numerics.get("dt_s"),
+            "samples": res.summary["samples"]["drawn"],
+            **({"refinement": {k: res.summary["refinement"].get(k) for k in ("model", "draws", "iterations", "dt_s")}}
+               if "refinement" in res.summary else {})})
+        result = dict(res.summary)
+        if model_file is not None:
+            result["model_file"] = {"path": str(model_file), "notes": ext_notes}
+        result["provenance"] = prov
+        result["warnings"] = list(getattr(case, "warnings", []))   # plausible-but-unusual inputs (limits.py)
+        for w in result["warnings"]:
+            cli_common.say_warning(w)
+        md = markdown(res, prov)
+        # everything is built in memory; the outputs are written now, all or nothing
+        try:
+            if "--report" in outs:
+                outs.write_text("--report", md)
+            if "--samples-out" in outs:
+                outs.write_text("--samples-out", samples_csv(res))
+            if "--rrd" in outs:
+                from reconstruct.output.recording_case import write_case_recording
+                outs.write_with("--rrd", lambda tmp: write_case_recording(tmp, res, md, prov, seed=res.summary["samples"]["seed"],
+                                                                          atomic=False),
+                                isolated=True)   # rerun's writer can block on a full disk: a child, time-limited
+            outs.commit()
+        except InputError as exc:
+            from rich.markup import escape
+            err.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False)
+            if json_out:
+                cli_common.print_json_error(exc)
+            return cli_common.EXIT_INPUT
+    if json_out:
+        print(report.dumps(result))
+    elif not outs.uses_stdout:   # `--report -`: stdout holds the report alone
+        _print(out, res)
+    return 3 if res.status == "contradiction" else 0
+
+
+def _print(out: Console, res):
+    s = res.summary
+    what = (f"one of {len(s['bullets'])} possible bullets" if s.get("bullets") else s["projectile"]["name"])
+    out.print(f"[bold]{res.case.title}[/] ({res.case.id}) — {what}")
+    if s["status"] == "contradiction":
+        out.print("[bold red]contradiction:[/] the evidence and the constraints cannot all hold")
+        for r in s["contradiction"]["reasons"]:
+            out.print(f"  - {r}")
+        return
+    sh = s["shooter"]
+    iv = sh["intervals"]
+    t = Table(title="Shooter (muzzle), scene frame ENU", show_header=True)
+    for c in ("quantity", "estimate", "50 %", "95 %"):
+        t.add_column(c, justify="right")
+    e, n, u = sh["position_m"]
+    t.add_row("position E, N, U (m)", f"{e:.2f}, {n:.2f}, {u:.2f}", "", "")
+    for label, key, spec in (("horizontal range (m)", "range_m", ".1f"), ("muzzle height (m)", "muzzle_height_m", ".2f"),
+                             ("QE (deg)", "quadrant_elevation_deg", ".2f"), ("azimuth of fire (deg)", "azimuth_deg", ".2f"),
+                             ("time of flight (s)", "time_of_flight_s", ".3f"), ("impact speed (m/s)", "impact_speed_mps", ".0f")):
+        i = iv[key]
+        t.add_row(label, format(i["median"], spec), f"{format(i['50'][0], spec)} – {format(i['50'][1], spec)}",
+                  f"{format(i['95'][0], spec)} – {format(i['95'][1], spec)}")
+    out.print(t)
+    reg = sh["region"]
+    out.print(f"95 % region (plan view): ellipse {reg['semi_major_m']:.2f} m x {reg['semi_minor_m']:.2f} m "
+              f"(major axis azimuth {reg['major_axis_azimuth_deg']:.1f} deg), {len(reg['parts'])} part(s)")
+    st = s["straight_line"]
+    if st.get("position_m"):
+        out.print(f"straight line ({st['status']}): E {st['position_m'][0]:.2f}, N {st['position_m'][1]:.2f}, "
+                  f"U {st['position_m'][2]:.2f} m, range {st['range_m']:.1f} m"
+                  + (f", {st['offset_from_curved_m']:.2f} m from the curved estimate" if "offset_from_curved_m" in st else ""))
+    else:
+        out.print(f"straight line: {st.get('note')}")
+    for b in s.get("bullets") or []:
+        out.print(f"bullet {b['id']}: prior {b['prior']:.2f}, posterior "
+                  + (f"{b['posterior']:.3f}" if b["posterior"] is not None else "—")
+                  + (f", range {b['range_m']['median']:.1f} m" if "range_m" in b else ""))
+    rf = s.get("refinement")
+    if rf and rf.get("status") == "ok":
+        r = rf["shooter"]
+        ch = rf["change_from_point_mass"]
+        out.print(f"{rf['model']} refinement ({rf['candidates']} candidates): E {r['position_m'][0]:.2f}, "
+                  f"N {r['position_m'][1]:.2f}, U {r['position_m'][2]:.2f} m; QE {r['quadrant_elevation_deg']:.3f} deg, "
+                  f"azimuth {r['azimuth_deg']:.3f} deg — moved {ch['horizontal_m']:.2f} m, azimuth "
+                  f"{ch['azimuth_deg']['median']:+.3f} deg, QE {ch['quadrant_elevation_deg']['median']:+.3f} deg "
+                  "from the point-mass estimate")
+    elif rf:
+        out.print(f"{rf['model']} refinement: {rf.get('note')}")
+    out.print(f"samples {s['samples']['drawn']}, accepted {s['samples']['accepted']}, effective "
+              f"{s['samples']['effective']:.0f}; dt {1000 * s['numerics']['dt_s']:.2f} ms, step error "
+              f"{s['numerics'].get('step_error_m') or 0:.1e} m")
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("solve")
+    def solve_cmd(
+        case_file: Path = typer.Argument(..., help="CASE.toml (see docs/solve.md)"),
+        samples: Optional[int] = typer.Option(None, "--samples", help="Monte Carlo samples (default 20000)"),
+        seed: Optional[int] = typer.Option(None, "--seed", help="random seed (default: [solver] seed or 0)"),
+        model: str = typer.Option("point-mass", "--model", help="flight model: point-mass; mpm or 6dof refine the "
+                                  "final candidates after the point-mass solve"),
+        refine_candidates: Optional[int] = typer.Option(None, "--refine-candidates",
+                                                        help="weighted draws refined with --model mpm|6dof (default 128)"),
+        rrd: Optional[Path] = typer.Option(None, "--rrd", help="write a rerun recording"),
+        report_md: Optional[Path] = typer.Option(None, "--report", help="write the Markdown report"),
+        json_out: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
+        samples_out: Optional[Path] = typer.Option(None, "--samples-out", help="write the weighted solutions as CSV"),
+        model_file: Optional[Path] = typer.Option(None, "--model-file", help="an extended model written by `diagnose --model-file-out`"),
+    ):
+        """Where was the shooter: reconstruct the muzzle position from the evidence in CASE.toml."""
+        code = run_solve(case_file, samples=samples, seed=seed, model=model, rrd=rrd, report_md=report_md,
+                         json_out=json_out, samples_out=samples_out, model_file=model_file,
+                         refine_candidates=refine_candidates, command=list(sys.argv))
+        if code:
+            raise typer.Exit(code)

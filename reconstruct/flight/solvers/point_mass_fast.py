@@ -1,0 +1,265 @@
+"""A compiled engine for the batched integrator's most common job: fixed-step RK4 point mass.
+
+Same physics as :class:`reconstruct.flight.solvers.point_mass.PointMass` (drag on the air-relative
+velocity, gravity, constant wind; no Coriolis), same tables (the drag curve's fine Mach grid and
+the atmosphere sampled on a fine height grid), but compiled with numba and advancing blocks of
+trajectories in lock-step so the compiler vectorises across them. It returns the state where each
+trajectory crosses given downrange stations (cubic Hermite inside the step, as the numpy
+integrator does). tests/test_point_mass_fast.py holds it against the numpy integrator.
+
+Without numba the numpy integrator does the same work (slower); ``available()`` tells.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from reconstruct.constants import G0
+from reconstruct.physics.drag import GRID_STEP
+
+try:  # numba is optional: a speed path, never the only path
+    import numba as _nb
+except Exception:  # pragma: no cover
+    _nb = None
+
+ALT_STEP = 5.0  # m, atmosphere table resolution (density varies ~0.05 % per 5 m)
+BLOCK = 64
+
+
+def available() -> bool:
+    return _nb is not None
+
+
+def _kernel_py(y0, dt, stations, x_stop, t_max, cd_grid, rho_tab, a_tab, alt0, k0, wind, g, out_t, out_y):
+    N = y0.shape[0]
+    ns = stations.shape[0]
+    nb = (N + BLOCK - 1) // BLOCK
+    inv_gs = 1.0 / GRID_STEP
+    inv_as = 1.0 / ALT_STEP
+    ngrid = cd_grid.shape[0]
+    nalt = rho_tab.shape[0]
+    for b in _prange(nb):
+        lo = b * BLOCK
+        hi = min(N, lo + BLOCK)
+        n = hi - lo
+        y = np.empty((n, 6))
+        K = np.empty((4, n, 6))
+        tmp = np.empty((n, 6))
+        yn = np.empty((n, 6))
+        nxt = np.zeros(n, np.int64)  # next station index per trajectory
+        alive = np.ones(n, np.bool_)
+        for j in range(n):
+            for c in range(6):
+                y[j, c] = y0[lo + j, c]
+        t = 0.0
+        n_alive = n
+        while n_alive > 0 and t < t_max:
+            for stage in range(4):
+                if stage == 0:
+                    for j in range(n):
+                        for c in range(6):
+                            tmp[j, c] = y[j, c]
+                else:
+                    w = 0.5 * dt if stage < 3 else dt
+                    kp = K[stage - 1]
+                    for j in range(n):
+                        for c in range(6):
+                            tmp[j, c] = y[j, c] + w * kp[j, c]
+                kr = K[stage]
+                # derivative, vectorisable over j (no branches but clamps)
+                for j in range(n):
+                    ux = tmp[j, 3] - wind[0]
+                    uy = tmp[j, 4] - wind[1]
+                    uz = tmp[j, 5] - wind[2]
+                    v = np.sqrt(ux * ux + uy * uy + uz * uz)
+                    h = min(max((tmp[j, 1] + alt0) * inv_as, 0.0), nalt - 1.000001)
+                    ih = int(h)
+                    fh = h - ih
+                    rho = rho_tab[ih] + fh * (rho_tab[ih + 1] - rho_tab[ih])
+                    a = a_tab[ih] + fh * (a_tab[ih + 1] - a_tab[ih])
+                    m = min(v / a * inv_gs, ngrid - 1.000001)
+                    im = int(m)
+                    fm = m - im
+                    cd = cd_grid[im] + fm * (cd_grid[im + 1] - cd_grid[im])
+                    kk = k0 * rho * cd * v
+                    kr[j, 0] = tmp[j, 3]
+                    kr[j, 1] = tmp[j, 4]
+                    kr[j, 2] = tmp[j, 5]
+                    kr[j, 3] = -kk * ux
+                    kr[j, 4] = -kk * uy - g
+                    kr[j, 5] = -kk * uz
+            k1 = K[0]
+            k2 = K[1]
+            k3 = K[2]
+            k4 = K[3]
+            for j in range(n):
+                for c in range(6):
+                    yn[j, c] = y[j, c] + dt / 6.0 * (k1[j, c] + 2.0 * k2[j, c] + 2.0 * k3[j, c] + k4[j, c])
+            # stations crossed in this step: locate on the cubic Hermite in x (f at the end via k4 proxy)
+            for j in range(n):
+                if not alive[j]:
+                    continue
+                while nxt[j] < ns and yn[j, 0] >= stations[nxt[j]]:
+                    X = stations[nxt[j]]
+                    # end-point derivative of x is vx at the end; of v, use the slope of the step
+                    th = (X - y[j, 0]) / (yn[j, 0] - y[j, 0])
+                    for _it in range(4):  # Newton on the Hermite of x(theta)
+                        h00 = 2 * th**3 - 3 * th**2 + 1
+                        h10 = th**3 - 2 * th**2 + th
+                        h01 = -2 * th**3 + 3 * th**2
+                        h11 = th**3 - th**2
+                        xv = h00 * y[j, 0] + h10 * dt * y[j, 3] + h01 * yn[j, 0] + h11 * dt * yn[j, 3]
+                        d00 = 6 * th**2 - 6 * th
+                        d10 = 3 * th**2 - 4 * th + 1
+                        d01 = -6 * th**2 + 6 * th
+                        d11 = 3 * th**2 - 2 * th
+                        dx = d00 * y[j, 0] + d10 * dt * y[j, 3] + d01 * yn[j, 0] + d11 * dt * yn[j, 3]
+                        th = th - (xv - X) / dx
+                    h00 = 2 * th**3 - 3 * th**2 + 1
+                    h10 = th**3 - 2 * th**2 + th
+                    h01 = -2 * th**3 + 3 * th**2
+                    h11 = th**3 - th**2
+                    s = nxt[j]
+                    out_t[lo + j, s] = t + th * dt
+                    for c in range(3):
+                        out_y[lo + j, s, c] = h00 * y[j, c] + h10 * dt * y[j, c + 3] + h01 * yn[j, c] + h11 * dt * yn[j, c + 3]
+                    # velocity: cubic Hermite with accelerations k1 (start) and the end acceleration ~ k4
+                    for c in range(3, 6):
+                        out_y[lo + j, s, c] = h00 * y[j, c] + h10 * dt * k1[j, c] + h01 * yn[j, c] + h11 * dt * k4[j, c]
+                    nxt[j] += 1
+                if nxt[j] >= ns or yn[j, 0] >= x_stop[lo + j]:
+                    alive[j] = False
+                    n_alive -= 1
+            for j in range(n):
+                if alive[j]:
+                    for c in range(6):
+                        y[j, c] = yn[j, c]
+            t += dt
+
+
+if _nb is not None:
+    _prange = _nb.prange
+    _kernel = _nb.njit(parallel=True, cache=True, fastmath=True, error_model="numpy")(_kernel_py)
+    # small batches: no thread pool (its start-up costs more than one trajectory)
+    # not cached: numba's cache is keyed by the Python function, and would hand this one to the parallel wrapper
+    _kernel_serial = _nb.njit(parallel=False, cache=False, fastmath=False, error_model="numpy")(_kernel_py)
+else:  # pragma: no cover
+    _prange = range
+    _kernel = _kernel_serial = _kernel_py
+
+
+def atmosphere_tables(atmosphere, top: float = 20000.0):
+    """Density and speed of sound sampled every ALT_STEP m from sea level -1 km to ``top``."""
+    alt = np.arange(-1000.0, top + ALT_STEP, ALT_STEP)
+    rho, a = atmosphere.density_and_sound_speed(alt)
+    return np.ascontiguousarray(rho, float), np.ascontiguousarray(a, float), 1000.0
+
+
+_TABLES: dict = {}
+
+
+def _tables_for(atmosphere):
+    key = id(atmosphere)
+    hit = _TABLES.get(key)
+    if hit is None or hit[0] is not atmosphere:
+        hit = (atmosphere, *atmosphere_tables(atmosphere))
+        _TABLES.clear()
+        _TABLES[key] = hit
+    return hit[1:]
+
+
+def crossings(projectile, atmosphere, y0: np.ndarray, stations, *, dt: float = 0.015, t_max: float = 60.0,
+              wind=(0.0, 0.0, 0.0), gravity: float = G0):
+    """States (N, S, 6) and times (N, S) where each trajectory passes downrange ``stations`` (m)."""
+    y0 = np.ascontiguousarray(y0, float)
+    st = np.ascontiguousarray(np.sort(np.asarray(stations, float)))
+    N = y0.shape[0]
+    rho_tab, a_tab, off = _tables_for(atmosphere)
+    out_t = np.full((N, st.size), np.nan)
+    out_y = np.full((N, st.size, 6), np.nan)
+    x_stop = np.full(N, st[-1])
+    k0 = projectile.area / (2.0 * projectile.mass)
+    cd = np.ascontiguousarray(projectile.drag.grid_cd, float)
+    kernel = _kernel if N > 2 * BLOCK else _kernel_serial
+    kernel(y0, float(dt), st, x_stop, float(t_max), cd, rho_tab, a_tab,
+            float(atmosphere.altitude_m + off), float(k0), np.asarray(wind, float), float(gravity), out_t, out_y)
+    return out_t, out_y
+
+
+def _path_kernel_py(y0, dt, t_max, x_max, y_floor, cd_grid, rho_tab, a_tab, alt0, k0, wind, g, out):
+    """One trajectory, every RK4 step recorded in ``out`` (n_max, 6); returns the number of rows written.
+
+    The derivative is written out again rather than shared with the block kernel: there it sits in a loop over
+    the trajectories of a block that the compiler vectorises, and a call on row views would stop that.
+
+    Stops after the first step that ends below ``y_floor``, beyond ``x_max`` or past ``t_max``.
+    """
+    inv_gs = 1.0 / GRID_STEP
+    inv_as = 1.0 / ALT_STEP
+    ngrid = cd_grid.shape[0]
+    nalt = rho_tab.shape[0]
+    n_max = out.shape[0]
+    y = np.empty(6)
+    tmp = np.empty(6)
+    K = np.empty((4, 6))
+    for c in range(6):
+        y[c] = y0[c]
+        out[0, c] = y0[c]
+    n = 1
+    t = 0.0
+    while n < n_max:
+        for stage in range(4):
+            if stage == 0:
+                for c in range(6):
+                    tmp[c] = y[c]
+            else:
+                w = 0.5 * dt if stage < 3 else dt
+                for c in range(6):
+                    tmp[c] = y[c] + w * K[stage - 1, c]
+            ux = tmp[3] - wind[0]
+            uy = tmp[4] - wind[1]
+            uz = tmp[5] - wind[2]
+            v = np.sqrt(ux * ux + uy * uy + uz * uz)
+            h = min(max((tmp[1] + alt0) * inv_as, 0.0), nalt - 1.000001)
+            ih = int(h)
+            fh = h - ih
+            rho = rho_tab[ih] + fh * (rho_tab[ih + 1] - rho_tab[ih])
+            a = a_tab[ih] + fh * (a_tab[ih + 1] - a_tab[ih])
+            m = min(v / a * inv_gs, ngrid - 1.000001)
+            im = int(m)
+            fm = m - im
+            cd = cd_grid[im] + fm * (cd_grid[im + 1] - cd_grid[im])
+            kk = k0 * rho * cd * v
+            K[stage, 0] = tmp[3]
+            K[stage, 1] = tmp[4]
+            K[stage, 2] = tmp[5]
+            K[stage, 3] = -kk * ux
+            K[stage, 4] = -kk * uy - g
+            K[stage, 5] = -kk * uz
+        for c in range(6):
+            y[c] = y[c] + dt / 6.0 * (K[0, c] + 2.0 * K[1, c] + 2.0 * K[2, c] + K[3, c])
+            out[n, c] = y[c]
+        n += 1
+        t += dt
+        if y[1] < y_floor or y[0] >= x_max or t >= t_max:
+            break
+    return n
+
+
+if _nb is not None:
+    _path_kernel = _nb.njit(cache=True, error_model="numpy")(_path_kernel_py)
+else:  # pragma: no cover
+    _path_kernel = _path_kernel_py
+
+
+def path(projectile, atmosphere, y0, *, dt: float, t_max: float, x_max: float, y_floor: float,
+         wind=(0.0, 0.0, 0.0), gravity: float = G0):
+    """(t (n,), states (n, 6)) of one trajectory at every RK4 step, compiled; see _path_kernel_py."""
+    rho_tab, a_tab, off = _tables_for(atmosphere)
+    n_max = int(min(t_max / dt, 5e6)) + 2
+    out = np.empty((n_max, 6))
+    k0 = projectile.area / (2.0 * projectile.mass)
+    n = _path_kernel(np.asarray(y0, float).ravel(), float(dt), float(t_max), float(x_max), float(y_floor),
+                     np.ascontiguousarray(projectile.drag.grid_cd, float), rho_tab, a_tab,
+                     float(atmosphere.altitude_m + off), float(k0), np.asarray(wind, float), float(gravity), out)
+    return np.arange(n) * dt, out[:n].copy()

@@ -1,0 +1,990 @@
+"""6-DOF rigid-body trajectory of a spinning, axisymmetric projectile (seed 003; McCoy MEB ch. 9).
+
+State (N, 12), shot frame (x downrange, y up, z right), SI:
+    0:3  x, y, z            position of the CG
+    3:6  vx, vy, vz         CG velocity (ground-fixed axes: wind and Coriolis enter without frame terms)
+    6    phi                roll angle of the body about its axis (rad; output only, it does not feed back)
+    7    theta              elevation of the axis above the horizontal (rad)
+    8    psi                azimuth of the axis, positive toward +z (right) (rad)
+    9    p                  spin about the axis (rad/s), right-hand twist positive
+    10   q, 11 r            transverse rates in the no-roll frame (rad/s)
+
+No-roll frame (seed 003, Fig. 3; phi = 0 for the frame): x_b = (c_th c_ps, s_th, c_th s_ps) along the axis,
+j_b = (-s_ps, 0, c_ps) horizontal to the right, k_b = x_b x j_b (down-ish), so (x_b, j_b, k_b) is the usual
+forward-right-down triad. The body's angular velocity is w = p x_b + q j_b + r k_b; the frame turns with
+Omega = -r tan(theta) x_b + q j_b + r k_b. Kinematics (seed eqs. 6-8 with d/dt instead of D/V d/ds):
+    phi' = p + r tan(theta),  theta' = q,  psi' = r / cos(theta)
+Euler's equations for Iyy = Izz in that frame (seed eqs. 12-14):
+    p' = Mx / Ix,  q' = My / Iy - (Ix/Iy) p r - r^2 tan(theta),  r' = Mz / Iy + (Ix/Iy) p q + q r tan(theta)
+Seed 003 integrates u, v, w in the no-roll frame with u ~ V and small-angle simplifications; here the
+velocity is kept in ground axes and the forces are McCoy's full vector forms (MEB ch. 9), with
+V = v - wind, alpha_t = angle between V and x_b, S = pi d^2 / 4, q_d = rho S / 2:
+    drag        F = -q_d CD V V,           CD = CD0 + CD_delta2 sin^2(alpha_t)
+    lift        F =  q_d CL_alpha [V^2 x_b - (V . x_b) V]
+    Magnus      F =  q_d d p CNp_alpha (x_b x V)
+    overturning M =  q_d d CM_alpha V (V x x_b),          CM_alpha = CM_alpha0 + CM_alpha2 sin^2(alpha_t)
+    damping     M =  q_d d^2 (CMq + CMalpha_dot) V (q j_b + r k_b)
+    roll damp.  M =  q_d d^2 Clp V p x_b
+    Magnus mom. M =  q_d d^2 p CMp_alpha [V - (V . x_b) x_b] = q_d d^2 p CMp_alpha [x_b x (V x x_b)]
+plus gravity (0, -g, 0) and Coriolis -2 Omega_E x v. The frame is singular only for a vertical axis
+(|theta| = 90 deg), which small-arms and artillery fire up to ~80 deg QE never reach; the tests check
+the formulation against angular-momentum conservation, McCoy's linear theory and the point-mass model.
+
+Two engines share these equations: ``SixDof`` (a batched numpy rhs for the shared integrator) and a
+numba kernel (fixed-step RK4 loop compiled once, cached on disk) for speed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from reconstruct.physics import aero as aeromod
+from reconstruct.errors import InputError
+from reconstruct.flight.integrate import integrate
+from reconstruct.flight.trajectory import Trajectory, summarize
+from reconstruct.flight.solvers.point_mass import G0, earth_rotation_shot_frame
+
+try:  # numba is optional: without it the numpy engine is used
+    from numba import njit
+    HAVE_NUMBA = True
+except Exception:  # pragma: no cover
+    HAVE_NUMBA = False
+
+    def njit(*a, **k):
+        def wrap(f):
+            return f
+        return wrap(a[0]) if a and callable(a[0]) else wrap
+
+STATE = ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r")
+I_CD0, I_CDD2, I_CLA, I_CLA2, I_CMA0, I_CMA2, I_CMQ, I_CLP, I_CMPA, I_CNPA = range(10)
+
+
+# ---------------------------------------------------------------------------------------------------
+# Environment tables (shared by both engines)
+# ---------------------------------------------------------------------------------------------------
+@dataclass
+class Environment:
+    """Atmosphere on an altitude grid, wind as constant/layers, gravity, Earth rotation: plain arrays."""
+
+    z0: float
+    dz: float
+    rho: np.ndarray
+    a: np.ndarray
+    wind_kind: int                 # 0 constant, 1 layers by range, 2 layers by height
+    wind_starts: np.ndarray
+    wind_vecs: np.ndarray          # (L, 3)
+    gravity: float = G0
+    omega: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    coriolis: bool = False
+
+    @classmethod
+    def from_shot_parts(cls, atmosphere, wind=None, gravity=G0, latitude=None, azimuth=0.0,
+                        z_span=(-1000.0, 12000.0), dz=2.0):
+        from reconstruct.physics.wind import ConstantWind, LayeredWind
+        alt0 = atmosphere.altitude_m
+        z = np.arange(alt0 + z_span[0], alt0 + z_span[1] + dz, dz)
+        rho, a = atmosphere.density_and_sound_speed(z)
+        if wind is None or (isinstance(wind, ConstantWind) and wind.is_calm):
+            kind, starts, vecs = 0, np.zeros(1), np.zeros((1, 3))
+        elif isinstance(wind, ConstantWind):
+            kind, starts, vecs = 0, np.zeros(1), np.array([[wind.tail, wind.vertical, wind.cross]], float)
+        elif isinstance(wind, LayeredWind):
+            kind = 1 if wind.by == "range" else 2
+            starts, vecs = np.asarray(wind.starts, float), np.asarray(wind.vectors, float)
+        else:
+            raise ValueError(f"6-DOF: wind of type {type(wind).__name__} is not supported")
+        om = earth_rotation_shot_frame(latitude, azimuth) if latitude is not None else np.zeros(3)
+        # altitudes in the tables are relative to the muzzle: z0 is the muzzle-relative start
+        return cls(float(z[0] - alt0), float(dz), np.asarray(rho, float), np.asarray(a, float), kind, starts, vecs,
+                   float(gravity), om, latitude is not None)
+
+
+def _pack(aero: aeromod.AeroSet, mass: float, env: Environment):
+    grid, vals = aero.packed()
+    um, mM, mA, mV = aero.packed_yaw("CMp_alpha")
+    un, nM, nA, nV = aero.packed_yaw("CNp_alpha")
+    d = aero.diameter
+    P = np.array([mass, d, math.pi * d * d / 4, aero.ix, aero.iy, env.gravity,
+                  env.omega[0], env.omega[1], env.omega[2], 1.0 if env.coriolis else 0.0,
+                  float(um), float(un), env.z0, env.dz, float(env.wind_kind)])
+    return (P, grid, vals, mM, mA, mV, nM, nA, nV, env.rho, env.a, env.wind_starts, env.wind_vecs)
+
+
+# ---------------------------------------------------------------------------------------------------
+# numpy engine: batched rhs for reconstruct.flight.integrate
+# ---------------------------------------------------------------------------------------------------
+
+def _attitude_rates(dy, y, p, q, r, Mx, My, Mz, ix, iy):
+    """Euler-angle and body-rate rows (6-11) of the no-roll-frame equations (seed 003), shared by bullet and rocket."""
+    tt = np.tan(y[:, 7])
+    dy[:, 6] = p + r * tt
+    dy[:, 7] = q
+    dy[:, 8] = r / np.cos(y[:, 7])
+    dy[:, 9] = Mx / ix
+    dy[:, 10] = My / iy - (ix / iy) * p * r - r * r * tt
+    dy[:, 11] = Mz / iy + (ix / iy) * p * q + q * r * tt
+    return dy
+
+class SixDof:
+    """Batched derivative function, state layout as in the module docstring."""
+
+    def __init__(self, aero: aeromod.AeroSet, mass: float, env: Environment):
+        self.aero, self.mass, self.env = aero, float(mass), env
+        self.grid, self.vals = aero.packed()
+        self.d = aero.diameter
+        self.S = math.pi * self.d ** 2 / 4
+        self.cmpa_tab = aero.yaw_tables.get("CMp_alpha")
+        self.cnpa_tab = aero.yaw_tables.get("CNp_alpha")
+
+    def _atm(self, h):
+        e = self.env
+        u = np.clip((h - e.z0) / e.dz, 0.0, e.rho.size - 1.000001)
+        i = u.astype(np.intp)
+        f = u - i
+        return e.rho[i] + f * (e.rho[i + 1] - e.rho[i]), e.a[i] + f * (e.a[i + 1] - e.a[i])
+
+    def _wind(self, pos):
+        e = self.env
+        if e.wind_kind == 0:
+            return np.broadcast_to(e.wind_vecs[0], pos.shape)
+        c = pos[:, 0] if e.wind_kind == 1 else pos[:, 1]
+        j = np.clip(np.searchsorted(e.wind_starts, c, side="right") - 1, 0, e.wind_starts.size - 1)
+        return e.wind_vecs[j]
+
+    def coefficients(self, mach):
+        return aeromod.AeroSet.lookup_packed(self.grid, self.vals, mach)
+
+    def kinematics(self, y):
+        th, ps = y[:, 7], y[:, 8]
+        ct, st, cp, sp = np.cos(th), np.sin(th), np.cos(ps), np.sin(ps)
+        xb = np.stack([ct * cp, st, ct * sp], 1)
+        jb = np.stack([-sp, np.zeros_like(sp), cp], 1)
+        kb = np.stack([st * cp, -ct, st * sp], 1)
+        return xb, jb, kb
+
+    def air_velocity(self, y):
+        return y[:, 3:6] - self._wind(y[:, 0:3])
+
+    def alpha_total(self, y):
+        xb, _, _ = self.kinematics(y)
+        u = self.air_velocity(y)
+        V = np.linalg.norm(u, axis=1)
+        return np.arccos(np.clip(np.einsum("ij,ij->i", u, xb) / V, -1.0, 1.0))
+
+    def mach(self, y, idx=None):
+        _, a = self._atm(y[:, 1])
+        return np.linalg.norm(self.air_velocity(y), axis=1) / a
+
+    def __call__(self, t, y, idx):
+        m, d, S = self.mass, self.d, self.S
+        ix, iy = self.aero.ix, self.aero.iy
+        xb, jb, kb = self.kinematics(y)
+        ua = self.air_velocity(y)
+        V2 = np.einsum("ij,ij->i", ua, ua)
+        V = np.sqrt(V2)
+        rho, a = self._atm(y[:, 1])
+        mach = V / a
+        ux = np.einsum("ij,ij->i", ua, xb)            # V . x_b = V cos(alpha_t)
+        ca = np.clip(ux / V, -1.0, 1.0)
+        s2 = np.maximum(1.0 - ca * ca, 0.0)           # sin^2(alpha_t)
+        C = self.coefficients(mach)
+        a2deg = np.degrees(np.arctan2(np.sqrt(s2), ca)) ** 2
+        cmpa = self.cmpa_tab(mach, a2deg) if self.cmpa_tab is not None else C[:, I_CMPA]
+        cnpa = self.cnpa_tab(mach, a2deg) if self.cnpa_tab is not None else C[:, I_CNPA]
+        p, q, r = y[:, 9], y[:, 10], y[:, 11]
+        qd = 0.5 * rho * S
+        cd = C[:, I_CD0] + C[:, I_CDD2] * s2
+        cla = C[:, I_CLA] + C[:, I_CLA2] * s2
+        cma = C[:, I_CMA0] + C[:, I_CMA2] * s2
+        xv = np.cross(xb, ua)                        # x_b x V
+        F = (-(qd * cd * V)[:, None] * ua
+             + (qd * cla)[:, None] * (V2[:, None] * xb - ux[:, None] * ua)
+             + (qd * d * p * cnpa)[:, None] * xv)
+        dy = np.empty_like(y)
+        dy[:, 0:3] = y[:, 3:6]
+        dy[:, 3:6] = F / m
+        dy[:, 4] -= self.env.gravity
+        if self.env.coriolis:
+            dy[:, 3:6] -= 2.0 * np.cross(self.env.omega, y[:, 3:6])
+        wt = q[:, None] * jb + r[:, None] * kb
+        M = ((-qd * d * cma * V)[:, None] * xv                                  # V x x_b = -(x_b x V)
+             + (qd * d * d * C[:, I_CMQ] * V)[:, None] * wt
+             + (qd * d * d * C[:, I_CLP] * V * p)[:, None] * xb
+             + (qd * d * d * p * cmpa)[:, None] * (ua - ux[:, None] * xb))
+        Mx = np.einsum("ij,ij->i", M, xb)
+        My = np.einsum("ij,ij->i", M, jb)
+        Mz = np.einsum("ij,ij->i", M, kb)
+        return _attitude_rates(dy, y, p, q, r, Mx, My, Mz, ix, iy)
+
+
+# ---------------------------------------------------------------------------------------------------
+# numba engine: the same equations, scalar, inside a compiled RK4 loop
+# ---------------------------------------------------------------------------------------------------
+@njit(cache=True)
+def _seg(grid, x):
+    n = grid.size
+    if x <= grid[0] or n == 1:
+        return 0, 0.0
+    if x >= grid[n - 1]:
+        return n - 1, 0.0
+    lo, hi = 0, n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if grid[mid] <= x:
+            lo = mid
+        else:
+            hi = mid
+    return lo, (x - grid[lo]) / (grid[lo + 1] - grid[lo])
+
+
+@njit(cache=True)
+def _yaw_row(A2, V, j, a2):
+    K = A2.shape[1]
+    if a2 <= A2[j, 0]:
+        return V[j, 0]
+    for k in range(K - 1):
+        if a2 <= A2[j, k + 1]:
+            w = (a2 - A2[j, k]) / (A2[j, k + 1] - A2[j, k])
+            return V[j, k] + w * (V[j, k + 1] - V[j, k])
+    return V[j, K - 1]
+
+
+@njit(cache=True)
+def _yaw_nb(M, A2, V, mach, a2):
+    j, f = _seg(M, mach)
+    v0 = _yaw_row(A2, V, j, a2)
+    if f == 0.0:
+        return v0
+    return v0 + f * (_yaw_row(A2, V, j + 1, a2) - v0)
+
+
+@njit(cache=True)
+def _deriv_nb(y, dy, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec):
+    m, d, S, ix, iy, g = P[0], P[1], P[2], P[3], P[4], P[5]
+    th, ps = y[7], y[8]
+    ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ps), math.sin(ps)
+    x0, x1, x2 = ct * cp, st, ct * sp
+    j0, j2 = -sp, cp
+    k0, k1, k2 = st * cp, -ct, st * sp
+    # wind
+    wk = int(P[14])
+    if wk == 0:
+        w0, w1, w2 = wvec[0, 0], wvec[0, 1], wvec[0, 2]
+    else:
+        c = y[0] if wk == 1 else y[1]
+        jw = 0
+        for i in range(wst.size):
+            if wst[i] <= c:
+                jw = i
+        w0, w1, w2 = wvec[jw, 0], wvec[jw, 1], wvec[jw, 2]
+    u0, u1, u2 = y[3] - w0, y[4] - w1, y[5] - w2
+    V2 = u0 * u0 + u1 * u1 + u2 * u2
+    V = math.sqrt(V2)
+    # atmosphere
+    uu = (y[1] - P[12]) / P[13]
+    nz = rho_t.size
+    if uu < 0.0:
+        uu = 0.0
+    if uu > nz - 1.000001:
+        uu = nz - 1.000001
+    ia = int(uu)
+    fa = uu - ia
+    rho = rho_t[ia] + fa * (rho_t[ia + 1] - rho_t[ia])
+    a = a_t[ia] + fa * (a_t[ia + 1] - a_t[ia])
+    mach = V / a
+    ux = u0 * x0 + u1 * x1 + u2 * x2
+    ca = ux / V
+    if ca > 1.0:
+        ca = 1.0
+    if ca < -1.0:
+        ca = -1.0
+    s2 = 1.0 - ca * ca
+    if s2 < 0.0:
+        s2 = 0.0
+    i, f = _seg(grid, mach)
+    if f == 0.0:
+        cd0 = vals[i, 0]; cdd2 = vals[i, 1]; cla = vals[i, 2]; cla2 = vals[i, 3]; cma0 = vals[i, 4]
+        cma2 = vals[i, 5]; cmq = vals[i, 6]; clp = vals[i, 7]; cmpa = vals[i, 8]; cnpa = vals[i, 9]
+    else:
+        cd0 = vals[i, 0] + f * (vals[i + 1, 0] - vals[i, 0])
+        cdd2 = vals[i, 1] + f * (vals[i + 1, 1] - vals[i, 1])
+        cla = vals[i, 2] + f * (vals[i + 1, 2] - vals[i, 2])
+        cla2 = vals[i, 3] + f * (vals[i + 1, 3] - vals[i, 3])
+        cma0 = vals[i, 4] + f * (vals[i + 1, 4] - vals[i, 4])
+        cma2 = vals[i, 5] + f * (vals[i + 1, 5] - vals[i, 5])
+        cmq = vals[i, 6] + f * (vals[i + 1, 6] - vals[i, 6])
+        clp = vals[i, 7] + f * (vals[i + 1, 7] - vals[i, 7])
+        cmpa = vals[i, 8] + f * (vals[i + 1, 8] - vals[i, 8])
+        cnpa = vals[i, 9] + f * (vals[i + 1, 9] - vals[i, 9])
+    if P[10] > 0.0 or P[11] > 0.0:
+        ad = math.degrees(math.atan2(math.sqrt(s2), ca))
+        a2d = ad * ad
+        if P[10] > 0.0:
+            cmpa = _yaw_nb(mM, mA, mV, mach, a2d)
+        if P[11] > 0.0:
+            cnpa = _yaw_nb(nM, nA, nV, mach, a2d)
+    p, q, r = y[9], y[10], y[11]
+    qd = 0.5 * rho * S
+    cd = cd0 + cdd2 * s2
+    cl = cla + cla2 * s2
+    cma = cma0 + cma2 * s2
+    # x_b x V
+    c0 = x1 * u2 - x2 * u1
+    c1 = x2 * u0 - x0 * u2
+    c2 = x0 * u1 - x1 * u0
+    fd = -qd * cd * V
+    fl = qd * cl
+    fm = qd * d * p * cnpa
+    dy[0] = y[3]
+    dy[1] = y[4]
+    dy[2] = y[5]
+    dy[3] = (fd * u0 + fl * (V2 * x0 - ux * u0) + fm * c0) / m
+    dy[4] = (fd * u1 + fl * (V2 * x1 - ux * u1) + fm * c1) / m - g
+    dy[5] = (fd * u2 + fl * (V2 * x2 - ux * u2) + fm * c2) / m
+    if P[9] > 0.0:
+        o0, o1, o2 = P[6], P[7], P[8]
+        dy[3] -= 2.0 * (o1 * y[5] - o2 * y[4])
+        dy[4] -= 2.0 * (o2 * y[3] - o0 * y[5])
+        dy[5] -= 2.0 * (o0 * y[4] - o1 * y[3])
+    mo = -qd * d * cma * V
+    mq = qd * d * d * cmq * V
+    mp = qd * d * d * clp * V * p
+    mg = qd * d * d * p * cmpa
+    wt0 = q * j0 + r * k0
+    wt1 = r * k1
+    wt2 = q * j2 + r * k2
+    M0 = mo * c0 + mq * wt0 + mp * x0 + mg * (u0 - ux * x0)
+    M1 = mo * c1 + mq * wt1 + mp * x1 + mg * (u1 - ux * x1)
+    M2 = mo * c2 + mq * wt2 + mp * x2 + mg * (u2 - ux * x2)
+    Mx = M0 * x0 + M1 * x1 + M2 * x2
+    My = M0 * j0 + M2 * j2
+    Mz = M0 * k0 + M1 * k1 + M2 * k2
+    tt = math.tan(th)
+    dy[6] = p + r * tt
+    dy[7] = q
+    dy[8] = r / ct
+    dy[9] = Mx / ix
+    dy[10] = My / iy - (ix / iy) * p * r - r * r * tt
+    dy[11] = Mz / iy + (ix / iy) * p * q + q * r * tt
+
+
+@njit(cache=True)
+def _herm(y0, f0, y1, f1, h, th, out):
+    h00 = 2 * th ** 3 - 3 * th ** 2 + 1
+    h10 = th ** 3 - 2 * th ** 2 + th
+    h01 = -2 * th ** 3 + 3 * th ** 2
+    h11 = th ** 3 - th ** 2
+    for c in range(y0.size):
+        out[c] = h00 * y0[c] + h10 * h * f0[c] + h01 * y1[c] + h11 * h * f1[c]
+
+
+@njit(cache=True)
+def _root(y0, f0, y1, f1, h, comp, offset, tmp):
+    """theta in [0, 1] where the Hermite interpolant of component comp crosses -offset (bisection)."""
+    lo, hi = 0.0, 1.0
+    g_lo = y0[comp] + offset
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        _herm(y0, f0, y1, f1, h, mid, tmp)
+        gm = tmp[comp] + offset
+        if (gm > 0.0) == (g_lo > 0.0):
+            lo = mid
+            g_lo = gm
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+@njit(cache=True)
+def _run_one(y0, dt, t_max, x_max, h_ground, record, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec,
+             ev_t, ev_y):
+    """RK4 from y0 until ground / max range / t_max. ev_t (3,), ev_y (3, 12): level, apex, end.
+    Returns (status, n_rec, ts, ys, fs); status 1 ground, 2 max range, 0 t_max, -2 non-finite."""
+    k = y0.size
+    y = y0.copy()
+    f0 = np.empty(k)
+    k2 = np.empty(k)
+    k3 = np.empty(k)
+    k4 = np.empty(k)
+    f1 = np.empty(k)
+    yt = np.empty(k)
+    y1 = np.empty(k)
+    tmp = np.empty(k)
+    cap = 1024 if record else 1
+    ts = np.empty(cap)
+    ys = np.empty((cap, k))
+    fs = np.empty((cap, k))
+    _deriv_nb(y, f0, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec)
+    n = 0
+    t = 0.0
+    if record:
+        ts[0] = t
+        ys[0] = y
+        fs[0] = f0
+        n = 1
+    for c in range(3):
+        ev_t[c] = np.nan
+    status = 0
+    while t < t_max - 1e-12:
+        h = dt if t + dt <= t_max else t_max - t
+        for c in range(k):
+            yt[c] = y[c] + 0.5 * h * f0[c]
+        _deriv_nb(yt, k2, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec)
+        for c in range(k):
+            yt[c] = y[c] + 0.5 * h * k2[c]
+        _deriv_nb(yt, k3, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec)
+        for c in range(k):
+            yt[c] = y[c] + h * k3[c]
+        _deriv_nb(yt, k4, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec)
+        ok = True
+        for c in range(k):
+            y1[c] = y[c] + h / 6.0 * (f0[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c])
+            if not math.isfinite(y1[c]):
+                ok = False
+        if not ok:
+            status = -2
+            break
+        _deriv_nb(y1, f1, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec)
+        stop = -1.0
+        # level: height back to the muzzle's (falling)
+        if math.isnan(ev_t[0]) and y[1] > 0.0 and y1[1] <= 0.0:
+            th = _root(y, f0, y1, f1, h, 1, 0.0, tmp)
+            _herm(y, f0, y1, f1, h, th, tmp)
+            ev_t[0] = t + th * h
+            ev_y[0] = tmp
+        if math.isnan(ev_t[1]) and y[4] > 0.0 and y1[4] <= 0.0:
+            th = _root(y, f0, y1, f1, h, 4, 0.0, tmp)
+            _herm(y, f0, y1, f1, h, th, tmp)
+            ev_t[1] = t + th * h
+            ev_y[1] = tmp
+        if y[1] + h_ground > 0.0 and y1[1] + h_ground <= 0.0:
+            stop = _root(y, f0, y1, f1, h, 1, h_ground, tmp)
+            status = 1
+        if x_max > 0.0 and y[0] < x_max and y1[0] >= x_max:
+            thx = _root(y, f0, y1, f1, h, 0, -x_max, tmp)
+            if stop < 0.0 or thx < stop:
+                stop = thx
+                status = 2
+        if stop >= 0.0:
+            _herm(y, f0, y1, f1, h, stop, tmp)
+            t_stop = t + stop * h
+            # the last recorded step ends at the stop point (its end derivative from the rhs there)
+            for c in range(k):
+                y1[c] = tmp[c]
+            _deriv_nb(y1, f1, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec)
+            t = t_stop
+        else:
+            t = t + h
+        if record:
+            if n >= cap:
+                cap2 = cap * 2
+                ts2 = np.empty(cap2)
+                ys2 = np.empty((cap2, k))
+                fs2 = np.empty((cap2, k))
+                ts2[:n] = ts[:n]
+                ys2[:n] = ys[:n]
+                fs2[:n] = fs[:n]
+                ts, ys, fs, cap = ts2, ys2, fs2, cap2
+            ts[n] = t
+            ys[n] = y1
+            fs[n] = f1
+            n += 1
+        for c in range(k):
+            y[c] = y1[c]
+            f0[c] = f1[c]
+        if stop >= 0.0:
+            break
+    ev_t[2] = t
+    ev_y[2] = y
+    return status, n, ts, ys, fs
+
+
+@njit(cache=True)
+def _run_batch(Y0, dt, t_max, x_max, h_ground, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec):
+    N, k = Y0.shape
+    EV_T = np.empty((N, 3))
+    EV_Y = np.empty((N, 3, k))
+    ST = np.empty(N, np.int64)
+    for i in range(N):
+        st, n, ts, ys, fs = _run_one(Y0[i], dt, t_max, x_max, h_ground, False, P, grid, vals, mM, mA, mV,
+                                     nM, nA, nV, rho_t, a_t, wst, wvec, EV_T[i], EV_Y[i])
+        ST[i] = st
+    return ST, EV_T, EV_Y
+
+
+# ---------------------------------------------------------------------------------------------------
+# Set-up from a Shot
+# ---------------------------------------------------------------------------------------------------
+def initial_state(muzzle_velocity, quadrant_elevation, spin, muzzle_yaw=(0.0, 0.0), muzzle_yaw_rate=(0.0, 0.0),
+                  n=None) -> np.ndarray:
+    """(N, 12) initial states. ``muzzle_yaw`` = (pitch, yaw) of the axis relative to the velocity (rad, nose up,
+    nose right); ``muzzle_yaw_rate`` = (q0, r0) transverse rates (rad/s) in the no-roll frame (q0 > 0 pitches the
+    nose up, r0 > 0 turns it right). Arrays of length N broadcast."""
+    args = [np.atleast_1d(np.asarray(a, float)) for a in (muzzle_velocity, quadrant_elevation, spin)]
+    yaw = np.atleast_2d(np.asarray(muzzle_yaw, float))
+    rate = np.atleast_2d(np.asarray(muzzle_yaw_rate, float))
+    N = n or max(a.shape[0] for a in args + [yaw, rate])
+    v0, qe, p0 = (np.broadcast_to(a, (N,)) for a in args)
+    yaw = np.broadcast_to(yaw, (N, 2))
+    rate = np.broadcast_to(rate, (N, 2))
+    y = np.zeros((N, 12))
+    y[:, 3] = v0 * np.cos(qe)
+    y[:, 4] = v0 * np.sin(qe)
+    y[:, 7] = qe + yaw[:, 0]
+    y[:, 8] = yaw[:, 1]
+    y[:, 9] = p0
+    y[:, 10] = rate[:, 0]
+    y[:, 11] = rate[:, 1]
+    return y
+
+
+def auto_dt(aero, mass, v0, p0, rho=1.225, steps_per_cycle: float = 25.0) -> float:
+    """RK4 step that puts ``steps_per_cycle`` steps in one period of the fastest angular motion at the muzzle:
+    the nutation bound Ix p / Iy (>= omega_fast) or, for a slowly spinning body, the pitch frequency
+    sqrt(rho S d V^2 |CM_alpha| / 2 Iy)."""
+    d = aero.diameter
+    S = math.pi * d * d / 4
+    w_nut = aero.ix * abs(p0) / aero.iy
+    w_pitch = math.sqrt(rho * S * d * v0 ** 2 * abs(float(aero.coeff("CM_alpha0", v0 / 340.0))) / (2 * aero.iy))
+    w = max(w_nut, w_pitch, 1.0)
+    return min(2 * math.pi / (steps_per_cycle * w), 2e-3)
+
+
+def _launch_attr(shot, name, default):
+    v = getattr(shot.launch, name, None)
+    return default if v is None else v
+
+
+@dataclass
+class SixDofRun:
+    """Everything simulate_6dof needs, resolved from a Shot."""
+
+    aero: aeromod.AeroSet
+    mass: float
+    env: Environment
+    y0: np.ndarray
+    dt: float
+    t_max: float
+    x_max: float
+    h_ground: float
+
+
+def prepare(shot, aero=None, *, muzzle_yaw=None, muzzle_yaw_rate=None, spin=None, dt=None,
+            steps_per_cycle: float = 25.0, max_time=None) -> SixDofRun:
+    a = aeromod.for_projectile(shot.projectile, aero)
+    proj = shot.projectile
+    if abs(a.diameter - proj.diameter) > 0.02 * proj.diameter:
+        raise InputError(shot.source, "projectile.diameter",
+                         f"the aero set's reference diameter {a.diameter * 1e3:.2f} mm (within 2 %)",
+                         f"{proj.diameter * 1e3:.2f} mm")
+    v0 = shot.launch.muzzle_velocity
+    if spin is None:
+        if not proj.twist:
+            raise InputError(shot.source, "projectile.twist", "a twist (6-DOF needs the spin)", None)
+        from reconstruct.physics.stability import spin_rate
+        spin = spin_rate(v0, proj.twist)
+    yaw = muzzle_yaw if muzzle_yaw is not None else _launch_attr(shot, "muzzle_yaw", (0.0, 0.0))
+    rate = muzzle_yaw_rate if muzzle_yaw_rate is not None else _launch_attr(shot, "muzzle_yaw_rate", (0.0, 0.0))
+    if np.isscalar(yaw):
+        yaw = (0.0, float(yaw))
+    if np.isscalar(rate):
+        rate = (0.0, float(rate))
+    env = Environment.from_shot_parts(shot.atmosphere, shot.wind, shot.model.gravity, shot.launch.latitude,
+                                      shot.launch.azimuth)
+    y0 = initial_state(v0, shot.launch.quadrant_elevation, spin, yaw, rate)
+    rho0 = float(shot.atmosphere.density_and_sound_speed(np.array([shot.atmosphere.altitude_m]))[0][0])
+    if dt is None:
+        dt = auto_dt(a, proj.mass, v0, spin, rho0, steps_per_cycle)
+    m = shot.model
+    x_max = m.max_range if m.max_range is not None else (max(m.ranges) if m.ranges else 0.0)
+    return SixDofRun(a, proj.mass, env, y0, float(dt), float(max_time or m.max_time), float(x_max or 0.0),
+                     float(shot.launch.muzzle_height))
+
+
+class _Dense:
+    """Cubic Hermite output between recorded RK4 steps (the same continuous extension as the integrator)."""
+
+    def __init__(self, ts, ys, fs):
+        self.ts, self.ys, self.fs = ts, ys, fs
+
+    def __call__(self, times):
+        times = np.atleast_1d(np.asarray(times, float))
+        j = np.clip(np.searchsorted(self.ts, times, side="right") - 1, 0, self.ts.size - 2)
+        h = self.ts[j + 1] - self.ts[j]
+        th = np.where(h > 0, (times - self.ts[j]) / np.where(h > 0, h, 1.0), 0.0)[:, None]
+        hh = h[:, None]
+        h00 = 2 * th ** 3 - 3 * th ** 2 + 1
+        h10 = th ** 3 - 2 * th ** 2 + th
+        h01 = -2 * th ** 3 + 3 * th ** 2
+        h11 = th ** 3 - th ** 2
+        return h00 * self.ys[j] + h10 * hh * self.fs[j] + h01 * self.ys[j + 1] + h11 * hh * self.fs[j + 1]
+
+
+def run(r: SixDofRun, engine: str = "auto", record: bool = True):
+    """Integrate one trajectory: (status, events dict name -> (t, y) or None, dense or None, t_end, y_end, rhs)."""
+    rhs = SixDof(r.aero, r.mass, r.env)
+    if engine == "auto":
+        engine = "numba" if HAVE_NUMBA else "numpy"
+    if engine == "numba":
+        if not HAVE_NUMBA:
+            raise RuntimeError("numba is not installed; use engine='numpy'")
+        ev_t = np.empty(3)
+        ev_y = np.empty((3, 12))
+        st, n, ts, ys, fs = _run_one(r.y0[0], r.dt, r.t_max, r.x_max, r.h_ground, record,
+                                     *_pack(r.aero, r.mass, r.env), ev_t, ev_y)
+        dense = _Dense(ts[:n], ys[:n], fs[:n]) if record else None
+        ev = {name: ((ev_t[c], ev_y[c]) if np.isfinite(ev_t[c]) else None) for c, name in enumerate(("level", "apex"))}
+        return st, ev, dense, float(ev_t[2]), ev_y[2].copy(), rhs, (ts[:n] if record else None), (ys[:n] if record else None)
+    if engine != "numpy":
+        raise ValueError(f"engine {engine!r}: 'auto', 'numba' or 'numpy'")
+    from reconstruct.flight.integrate import Event
+    events = [Event("level", lambda t, y, i: y[:, 1], direction=-1),
+              Event("apex", lambda t, y, i: y[:, 4], direction=-1),
+              Event("ground", lambda t, y, i: y[:, 1] + r.h_ground, terminal=True, direction=-1)]
+    if r.x_max:
+        events.append(Event("max_range", lambda t, y, i: y[:, 0] - r.x_max, terminal=True, direction=1))
+    sol = integrate(rhs, 0.0, r.y0, r.t_max, method="rk4", dt=r.dt, events=events, record=record)
+    ev = {}
+    for name in ("level", "apex"):
+        h = sol.events[name]
+        ev[name] = (h.t[0], h.y[0]) if h.found[0] else None
+    st = {1: 1, 0: 0, -1: 0}[int(sol.status[0])]
+    if st == 1 and sol.terminal_event[0] >= 0 and events[sol.terminal_event[0]].name == "max_range":
+        st = 2
+    dense = None
+    ts = ys = None
+    if record:
+        ts, ys = sol.trajectory(0)
+        dense = lambda times, sol=sol: sol.sample(0, times)  # noqa: E731
+    return st, ev, dense, float(sol.t[0]), sol.y[0].copy(), rhs, ts, ys
+
+
+def extras(rhs: SixDof, states: np.ndarray) -> dict:
+    """Per-point output columns: total angle of attack, spin, Euler angles, yaw components (deg, rev/s)."""
+    at = rhs.alpha_total(states)
+    v = rhs.air_velocity(states)
+    path_el = np.arctan2(v[:, 1], np.hypot(v[:, 0], v[:, 2]))
+    path_az = np.arctan2(v[:, 2], v[:, 0])
+    return {
+        "alpha_total_deg": np.degrees(at),
+        "spin_rps": states[:, 9] / (2 * math.pi),
+        "pitch_deg": np.degrees(states[:, 7]),
+        "yaw_deg": np.degrees(states[:, 8]),
+        "roll_deg": np.degrees(np.mod(states[:, 6], 2 * math.pi)),
+        "alpha_deg": np.degrees(states[:, 7] - path_el),             # pitch of the axis above the velocity
+        "beta_deg": np.degrees(states[:, 8] - path_az),              # axis right of the velocity
+        "q_rad_s": states[:, 10],
+        "r_rad_s": states[:, 11],
+    }
+
+
+def first_max(t, values):
+    """First local maximum of a sampled signal: (t, value) or (nan, nan)."""
+    v = np.asarray(values)
+    for i in range(1, v.size - 1):
+        if v[i] >= v[i - 1] and v[i] > v[i + 1]:
+            return float(t[i]), float(v[i])
+    return math.nan, math.nan
+
+
+def simulate_6dof(shot, aero=None, *, muzzle_yaw=None, muzzle_yaw_rate=None, spin=None, dt=None,
+                  steps_per_cycle: float = 25.0, engine: str = "auto", max_time=None) -> Trajectory:
+    """One 6-DOF trajectory for a Shot; output points as its [model] asks (ranges, step or every RK4 step).
+
+    ``aero``: an AeroSet (else the projectile's own / its bullets_db [aero] table). ``muzzle_yaw`` (pitch, yaw)
+    rad and ``muzzle_yaw_rate`` (q0, r0) rad/s (a scalar means the horizontal plane), default from
+    ``shot.launch.muzzle_yaw`` / ``muzzle_yaw_rate`` when present, else zero. ``spin`` overrides 2 pi V0 / twist.
+    """
+    r = prepare(shot, aero, muzzle_yaw=muzzle_yaw, muzzle_yaw_rate=muzzle_yaw_rate, spin=spin, dt=dt,
+                steps_per_cycle=steps_per_cycle, max_time=max_time)
+    st, ev, dense, t_end, y_end, rhs, ts, ys = run(r, engine)
+    m = shot.model
+    if m.ranges:
+        times = _times_at_x(dense, ts, ys, np.array([x for x in m.ranges if x <= ys[-1, 0] + 1e-9]))
+    elif m.step_range:
+        times = np.unique(np.append(_times_at_x(dense, ts, ys, np.arange(0.0, ys[-1, 0] + 1e-9, m.step_range)), t_end))
+    elif m.step_time:
+        times = np.unique(np.append(np.arange(0.0, t_end, m.step_time), t_end))
+    else:
+        times = ts
+    states = dense(times) if times is not ts else ys
+    summary = summarize(ev["level"], ev["apex"], t_end, y_end)
+    # yaw history on the recorded steps (every RK4 step: the fast mode is resolved there)
+    at_steps = np.degrees(rhs.alpha_total(ys))
+    tf, vf = first_max(ts, at_steps)
+    from reconstruct.physics.stability import linear_theory
+    rho0, a0 = r.env.rho, r.env.a
+    i0 = int(round((0.0 - r.env.z0) / r.env.dz))
+    V0 = float(np.linalg.norm(r.y0[0, 3:6]))
+    lt = linear_theory(r.aero, V0 / a0[i0], rho0[i0], V0, r.y0[0, 9], r.mass)
+    summary.update(sg_muzzle=lt.sg, sd_muzzle=lt.sd, spin_muzzle_rps=r.y0[0, 9] / (2 * math.pi),
+                   spin_end_rps=y_end[9] / (2 * math.pi), max_alpha_total_deg=float(at_steps.max()),
+                   first_max_yaw_deg=vf, first_max_yaw_t_s=tf, dt_s=r.dt, solver="6dof")
+    notes = []
+    if st == 0:
+        notes.append(f"stopped at max_time {r.t_max:g} s")
+    if st == -2:
+        notes.append("integration became non-finite (tumbling or an unresolved step)")
+    if at_steps.max() > 20.0:
+        notes.append(f"total yaw reached {at_steps.max():.1f} deg: beyond the coefficient tables' yaw range")
+    _, a_out = rhs._atm(states[:, 1])
+    mach = np.linalg.norm(rhs.air_velocity(states), axis=1) / a_out
+    return Trajectory(times, states[:, 0:3], states[:, 3:6], mach, summary, "6dof", extra=extras(rhs, states),
+                      notes=notes)
+
+
+def _times_at_x(dense, ts, ys, X):
+    if X.size == 0:
+        return X
+    t = np.interp(X, ys[:, 0], ts)
+    for _ in range(6):
+        s = dense(t)
+        t = np.clip(t - (s[:, 0] - X) / s[:, 3], ts[0], ts[-1])
+    return t
+
+
+def simulate_6dof_batch(shot, aero=None, *, muzzle_yaw=(0.0, 0.0), muzzle_yaw_rate=(0.0, 0.0), muzzle_velocity=None,
+                        quadrant_elevation=None, spin=None, dt=None, steps_per_cycle: float = 25.0,
+                        engine: str = "auto", max_time=None) -> dict:
+    """A batch of N 6-DOF trajectories (per-shot muzzle yaw (N, 2), yaw rate (N, 2), velocity, QE, spin).
+
+    Returns arrays: status (N,), end_t (N,), end (N, 12) at the stop (ground / max_range / max_time),
+    level_t, level (N, 12) at the return to muzzle height (NaN if none), apex_t, apex.
+    """
+    r = prepare(shot, aero, spin=spin, dt=dt, steps_per_cycle=steps_per_cycle, max_time=max_time)
+    v0 = shot.launch.muzzle_velocity if muzzle_velocity is None else muzzle_velocity
+    qe = shot.launch.quadrant_elevation if quadrant_elevation is None else quadrant_elevation
+    p0 = r.y0[0, 9] if spin is None else spin
+    Y0 = initial_state(v0, qe, p0, muzzle_yaw, muzzle_yaw_rate)
+    if engine == "auto":
+        engine = "numba" if HAVE_NUMBA else "numpy"
+    if engine == "numba":
+        ST, EV_T, EV_Y = _run_batch(Y0, r.dt, r.t_max, r.x_max, r.h_ground, *_pack(r.aero, r.mass, r.env))
+        return {"status": ST, "end_t": EV_T[:, 2], "end": EV_Y[:, 2], "level_t": EV_T[:, 0], "level": EV_Y[:, 0],
+                "apex_t": EV_T[:, 1], "apex": EV_Y[:, 1], "dt": r.dt}
+    from reconstruct.flight.integrate import Event
+    rhs = SixDof(r.aero, r.mass, r.env)
+    events = [Event("level", lambda t, y, i: y[:, 1], direction=-1),
+              Event("apex", lambda t, y, i: y[:, 4], direction=-1),
+              Event("ground", lambda t, y, i: y[:, 1] + r.h_ground, terminal=True, direction=-1)]
+    if r.x_max:
+        events.append(Event("max_range", lambda t, y, i: y[:, 0] - r.x_max, terminal=True, direction=1))
+    sol = integrate(rhs, 0.0, Y0, r.t_max, method="rk4", dt=r.dt, events=events)
+    return {"status": sol.status, "end_t": sol.t, "end": sol.y, "level_t": sol.events["level"].t,
+            "level": sol.events["level"].y, "apex_t": sol.events["apex"].t, "apex": sol.events["apex"].y, "dt": r.dt}
+
+
+# ---------------------------------------------------------------------------------------------------
+# Fin-stabilised rocket with a thrust phase (seed 000): the same 12 states and no-roll frame
+# ---------------------------------------------------------------------------------------------------
+# Forces and moments: see reconstruct/projectiles/rocket.py (axial/normal body-axis coefficients, CP from the nose, thrust
+# along the axis, jet damping). Mass, CG and inertias follow the burnt propellant fraction (reconstruct/physics/motor.py);
+# Euler's equations use the instantaneous Ix, Iy (the I-dot omega terms are left out: with the jet-damping moment
+# that is the usual rocket approximation, and the rates here are small). The burn and the coast are two calls of
+# the shared batched integrator (the thrust and CA_power_on -> CA_power_off switch is a discontinuity at burn-out:
+# no RK4 step straddles it), each for the whole batch.
+R_CA_ON, R_CA_OFF, R_CN, R_XCP, R_CMQ, R_CLP, R_CLD = range(7)
+
+
+class RocketSixDof:
+    """Batched rhs for a rocket; ``boost`` selects the motor-burning phase. Per-trajectory (N,) arrays:
+    fitting factors (F_b thrust, F_l lift, K drag), ``wind_offset`` (N, 3) added to the environment's wind,
+    ``density_scale`` and ``sound_scale`` multiplying the atmosphere's density and speed of sound."""
+
+    def __init__(self, rocket, env: Environment, boost: bool, factors=None, n: int = 1, wind_offset=None,
+                 density_scale=None, sound_scale=None):
+        from reconstruct.projectiles.rocket import Factors
+        self.rocket, self.env, self.boost = rocket, env, bool(boost)
+        f = factors if factors is not None else Factors()
+        self.Fb, self.Fl, self.K = f.arrays(n)
+        self.wind_offset = None if wind_offset is None else np.broadcast_to(np.asarray(wind_offset, float), (n, 3))
+        self.dens = None if density_scale is None else np.broadcast_to(np.asarray(density_scale, float), (n,))
+        self.snd = None if sound_scale is None else np.broadcast_to(np.asarray(sound_scale, float), (n,))
+        self.grid, self.vals = rocket.aero.packed()
+        self.d = rocket.aero.diameter
+        self.S = math.pi * self.d ** 2 / 4
+        mp = rocket.mass_properties
+        self.final = (mp.mass1, mp.xcg1, mp.ix1, mp.iy1)
+        self._six = SixDof.__new__(SixDof)   # reuse the atmosphere/wind lookups
+        self._six.env = env
+
+    def coefficients(self, mach):
+        return SixDof.coefficients(self, mach)
+
+    def air_velocity(self, y, idx):
+        u = y[:, 3:6] - self._six._wind(y[:, 0:3])
+        if self.wind_offset is not None:
+            u = u - self.wind_offset[idx]
+        return u
+
+    def atmosphere(self, y, idx):
+        rho, a = self._six._atm(y[:, 1])
+        if self.dens is not None:
+            rho = rho * self.dens[idx]
+        if self.snd is not None:
+            a = a * self.snd[idx]
+        return rho, a
+
+    def __call__(self, t, y, idx):
+        rk = self.rocket
+        d, S = self.d, self.S
+        xb, jb, kb = SixDof.kinematics(self, y)
+        ua = self.air_velocity(y, idx)
+        V2 = np.einsum("ij,ij->i", ua, ua)
+        V = np.sqrt(V2)
+        rho, a = self.atmosphere(y, idx)
+        C = self.coefficients(V / a)
+        ux = np.einsum("ij,ij->i", ua, xb)
+        qS = 0.5 * rho * V2 * S
+        if self.boost:
+            m, xcg, ix, iy, mdot = rk.state_at(t)
+            thrust = rk.motor.thrust_at(t) * self.Fb[idx]
+            ca = C[:, R_CA_ON]
+            fl = self.Fl[idx]
+        else:
+            m, xcg, ix, iy = self.final
+            mdot = 0.0
+            thrust = 0.0
+            ca = C[:, R_CA_OFF] * self.K[idx]
+            fl = 1.0
+        uperp = ua - ux[:, None] * xb
+        fn = -(qS * C[:, R_CN] / V)[:, None] * uperp           # nominal normal force
+        F = (thrust - qS * ca)[:, None] * xb + np.reshape(fl, (-1, 1)) * fn
+        p, q, r = y[:, 9], y[:, 10], y[:, 11]
+        dy = np.empty_like(y)
+        dy[:, 0:3] = y[:, 3:6]
+        dy[:, 3:6] = F / np.reshape(m, (-1, 1))
+        dy[:, 4] -= self.env.gravity
+        if self.env.coriolis:
+            dy[:, 3:6] -= 2.0 * np.cross(self.env.omega, y[:, 3:6])
+        arm = C[:, R_XCP] - xcg
+        M = -arm[:, None] * np.cross(xb, fn)
+        wt = q[:, None] * jb + r[:, None] * kb
+        damp = qS * d * d * C[:, R_CMQ] / V - mdot * (rk.nozzle_from_nose - xcg) ** 2
+        M += damp[:, None] * wt
+        My = np.einsum("ij,ij->i", M, jb)
+        Mz = np.einsum("ij,ij->i", M, kb)
+        Mx = qS * d * (C[:, R_CLP] * p * d / V + C[:, R_CLD])
+        return _attitude_rates(dy, y, p, q, r, Mx, My, Mz, ix, iy)
+
+
+ROCKET_DT_BOOST = 0.01    # s (step study in docs/rocket.md)
+ROCKET_DT_COAST = 0.04    # s
+
+
+def run_rocket_batch(rocket, env: Environment, quadrant_elevation, *, factors=None, launch_velocity=None,
+                     launch_spin=None, azimuth_offset=0.0, wind_offset=None, density_scale=None, sound_scale=None,
+                     fuse_time=None, heights=(), stop: str = "level", h_ground: float = 0.0, t_max: float = 300.0,
+                     dt_boost: float = ROCKET_DT_BOOST, dt_coast: float = ROCKET_DT_COAST, record: bool = False,
+                     progress=None, boost_only: bool = False) -> dict:
+    """N rocket trajectories in two batched integrator calls (burn, then coast).
+
+    ``quadrant_elevation`` and the other per-shot inputs broadcast to (N,). ``fuse_time`` (N,) s: the cargo
+    separation (time fuse) is recorded as event "fuse" (terminal when ``stop = "fuse"``). ``heights``: extra
+    events as (name, height above the launcher in m, direction -1 descending / +1 ascending). ``stop``: "level"
+    (return to launcher height), "ground" (below it by ``h_ground``) or "fuse".
+    Returns arrays: status, burnout_t, burnout (N, 12), and for each event name its ``<name>_t`` and ``<name>``
+    (NaN when not reached), end_t, end; with ``record`` also ``solutions`` (boost, coast).
+    """
+    qe = np.atleast_1d(np.asarray(quadrant_elevation, float))
+    others = [np.atleast_1d(np.asarray(v, float)) for v in (launch_velocity if launch_velocity is not None else rocket.launch_velocity,
+                                                           launch_spin if launch_spin is not None else rocket.launch_spin,
+                                                           azimuth_offset)]
+    N = max([qe.size] + [o.size for o in others] + ([np.asarray(fuse_time).size] if fuse_time is not None else []))
+    v0, p0, az = (np.broadcast_to(o, (N,)) for o in others)
+    qe = np.broadcast_to(qe, (N,))
+    Y0 = initial_state(v0, qe, p0, n=N)
+    if np.any(az != 0):
+        for c0, c2 in ((3, 5),):
+            vh = Y0[:, c0].copy()
+            Y0[:, c0], Y0[:, c2] = vh * np.cos(az), vh * np.sin(az)
+        Y0[:, 8] = az
+    kw = dict(factors=factors, n=N, wind_offset=wind_offset, density_scale=density_scale, sound_scale=sound_scale)
+    boost = RocketSixDof(rocket, env, True, **kw)
+    coast = RocketSixDof(rocket, env, False, **kw)
+    tb = rocket.motor.burn_time
+    nb = max(1, int(math.ceil(tb / dt_boost - 1e-9)))
+    s1 = integrate(boost, 0.0, Y0, tb, method="rk4", dt=tb / nb, record=record)
+    if np.any(s1.status != 0):
+        raise RuntimeError("rocket boost phase did not reach burn-out")
+    if boost_only:
+        return {"burnout_t": np.full(N, tb), "burnout": s1.y.copy(), "dt_boost": tb / nb}
+    from reconstruct.flight.integrate import Event
+    events = [Event("apex", lambda t, y, i: y[:, 4], direction=-1),
+              Event("level", lambda t, y, i: y[:, 1], terminal=(stop == "level"), direction=-1),
+              Event("ground", lambda t, y, i: y[:, 1] + h_ground, terminal=True, direction=-1)]
+    fz = None
+    if fuse_time is not None:
+        fz = np.broadcast_to(np.asarray(fuse_time, float), (N,)).copy()
+        if np.any(fz <= tb):
+            raise InputError(None, "fuse_time", f"a fuse time after burn-out ({tb:g} s)", float(fz.min()))
+        events.append(Event("fuse", lambda t, y, i: t - fz[i], terminal=(stop == "fuse"), direction=1))
+    elif stop == "fuse":
+        raise ValueError("stop='fuse' needs fuse_time")
+    for name, h, direction in heights:
+        events.append(Event(name, (lambda hh: (lambda t, y, i: y[:, 1] - hh))(float(h)), direction=int(direction)))
+    s2 = integrate(coast, tb, s1.y, t_max, method="rk4", dt=dt_coast, events=events, record=record,
+                   progress=progress)
+    out = {"status": s2.status, "burnout_t": np.full(N, tb), "burnout": s1.y.copy(), "end_t": s2.t, "end": s2.y,
+           "dt_boost": tb / nb, "dt_coast": dt_coast}
+    for ev in events:
+        out[ev.name + "_t"] = s2.events[ev.name].t
+        out[ev.name] = s2.events[ev.name].y
+    if record:
+        out["solutions"] = (s1, s2)
+    return out
+
+
+def rocket_environment(shot) -> Environment:
+    return Environment.from_shot_parts(shot.atmosphere, shot.wind, shot.model.gravity, shot.launch.latitude,
+                                       shot.launch.azimuth, z_span=(-1000.0, 40000.0), dz=5.0)
+
+
+def simulate_rocket(shot, rocket=None, *, factors=None, fuse_time=None, dt_boost: float = ROCKET_DT_BOOST,
+                    dt_coast: float = ROCKET_DT_COAST) -> Trajectory:
+    """One rocket trajectory for a Shot whose projectile is a bullets_db rocket (``kind = "rocket"``).
+
+    Launch velocity = the shot's muzzle_velocity; spin = the rocket's launch spin. Summary: the usual fields
+    plus burn-out (t, velocity, x, altitude, drift) and, with ``fuse_time``, the separation point.
+    """
+    from reconstruct.projectiles.rocket import rocket_for_projectile
+    rk = rocket or rocket_for_projectile(shot.projectile)
+    if rk is None:
+        raise InputError(shot.source, "bullet", "a rocket from bullets_db (kind = \"rocket\") for the rocket 6-DOF", shot.projectile.id)
+    env = rocket_environment(shot)
+    res = run_rocket_batch(rk, env, shot.launch.quadrant_elevation, factors=factors,
+                           launch_velocity=shot.launch.muzzle_velocity, fuse_time=fuse_time,
+                           stop="ground", h_ground=shot.launch.muzzle_height, t_max=shot.model.max_time,
+                           dt_boost=dt_boost, dt_coast=dt_coast, record=True)
+    s1, s2 = res["solutions"]
+    t1, y1 = s1.trajectory(0)
+    t2, y2 = s2.trajectory(0)
+    ts = np.concatenate([t1, t2[1:]])
+    ys = np.concatenate([y1, y2[1:]])
+    lev = (res["level_t"][0], res["level"][0]) if np.isfinite(res["level_t"][0]) else None
+    apx = (res["apex_t"][0], res["apex"][0]) if np.isfinite(res["apex_t"][0]) else None
+    summary = summarize(lev, apx, float(res["end_t"][0]), res["end"][0])
+    bo = res["burnout"][0]
+    summary.update(solver="rocket-6dof", burnout_t_s=float(res["burnout_t"][0]),
+                   burnout_velocity_mps=float(np.linalg.norm(bo[3:6])), burnout_x_m=float(bo[0]),
+                   burnout_altitude_m=float(bo[1]), burnout_drift_m=float(bo[2]),
+                   dt_boost_s=res["dt_boost"], dt_coast_s=res["dt_coast"])
+    if fuse_time is not None and np.isfinite(res["fuse_t"][0]):
+        sp = res["fuse"][0]
+        summary.update(separation_t_s=float(res["fuse_t"][0]), separation_x_m=float(sp[0]),
+                       separation_altitude_m=float(sp[1]), separation_drift_m=float(sp[2]),
+                       separation_velocity_mps=float(np.linalg.norm(sp[3:6])))
+    coast = RocketSixDof(rk, env, False)
+    idx = np.zeros(ys.shape[0], int)
+    rho, a = coast.atmosphere(ys, idx)
+    mach = np.linalg.norm(coast.air_velocity(ys, idx), axis=1) / a
+    summary["max_mach"] = float(mach.max())
+    xb, _, _ = SixDof.kinematics(coast, ys)
+    ua = coast.air_velocity(ys, idx)
+    at = np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", ua, xb) / np.linalg.norm(ua, axis=1), -1, 1)))
+    return Trajectory(ts, ys[:, 0:3], ys[:, 3:6], mach, summary, "rocket-6dof",
+                      extra={"alpha_total_deg": at, "spin_rps": ys[:, 9] / (2 * math.pi),
+                             "pitch_deg": np.degrees(ys[:, 7]), "yaw_deg": np.degrees(ys[:, 8])})

@@ -1,0 +1,257 @@
+"""The Markdown report of an inverse solve: method, assumptions, inputs with SHA-256, result, uncertainty, and what
+the evidence cannot determine, worded for an expert report (probabilities under stated assumptions, no
+"reasonable scientific certainty")."""
+
+from __future__ import annotations
+
+import math
+
+from reconstruct.inverse import SolveResult
+
+
+_MODEL_NAMES = {"mpm": "modified point-mass model", "6dof": "six-degree-of-freedom rigid-body model"}
+
+
+def _f(v, spec=".1f", unit=""):
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "—"
+    return f"{format(v, spec)}{unit}"
+
+
+def _iv(iv, spec=".1f", unit=""):
+    return f"{_f(iv['95'][0], spec)} to {_f(iv['95'][1], spec)}{unit}"
+
+
+def _pos(p, spec=".2f"):
+    return f"E {format(p[0], spec)} m, N {format(p[1], spec)} m, U {format(p[2], spec)} m"
+
+
+def markdown(res: SolveResult, provenance: dict) -> str:
+    s = res.summary
+    case = res.case
+    L = []
+    L.append(f"# Shooting reconstruction: {case.title}")
+    L.append("")
+    L.append(f"Case `{case.id}` ({case.source}). {case.description}".rstrip())
+    L.append("")
+    L.append("## Question")
+    L.append("From the evidence measured at the scene, where was the muzzle of the firearm when the shot was fired, "
+             "and how well do the measurements determine it?")
+    L.append("")
+    L.append("## Result")
+    sh = s.get("shooter")
+    if s["status"] == "contradiction":
+        L.append("**The stated evidence and constraints cannot all be true together.** No shooter position is given, "
+                 "because averaging incompatible measurements would produce a position that none of them supports.")
+        L.append("")
+        for r in s["contradiction"]["reasons"]:
+            L.append(f"- {r}")
+        L.append("")
+        L.append("One of the measurements, one of the stated uncertainties, the muzzle height band, the region limits "
+                 "or the assumed bullet and muzzle velocity is wrong. Each should be re-examined before any further "
+                 "conclusion is drawn.")
+    else:
+        reg = sh["region"]
+        iv = sh["intervals"]
+        L.append(f"Under the assumptions below, the evidence is consistent with a muzzle position around "
+                 f"**{_pos(sh['position_m'])}** (scene frame: east, north, up from the survey origin), "
+                 f"at a horizontal distance of about **{_f(sh['range_m'])} m** from the first impact, in the direction "
+                 f"{_f(sh['bearing_from_impact_deg'], '.1f')} deg (clockwise from north) as seen from the impact.")
+        L.append("")
+        L.append(f"- 95 % credible region in plan view: an ellipse centred on E {_f(reg['center_m'][0], '.2f')} m, "
+                 f"N {_f(reg['center_m'][1], '.2f')} m with semi-axes {_f(reg['semi_major_m'], '.2f')} m (along "
+                 f"azimuth {_f(reg['major_axis_azimuth_deg'], '.1f')} deg) and {_f(reg['semi_minor_m'], '.2f')} m"
+                 + (f", plus {len(reg['parts']) - 1} further part(s) (separate solution branches, below)"
+                    if len(reg["parts"]) > 1 else "") + ".")
+        r50 = sh["region_50"]["parts"][0]
+        L.append(f"- 50 % credible region: semi-axes {_f(r50['semi_major_m'], '.2f')} m and "
+                 f"{_f(r50['semi_minor_m'], '.2f')} m.")
+        L.append(f"- Horizontal distance from the first impact (95 %): {_iv(iv['range_m'])} m; 50 %: "
+                 f"{_f(iv['range_m']['50'][0])} to {_f(iv['range_m']['50'][1])} m.")
+        L.append(f"- Muzzle height above the ground (95 %): {_iv(iv['muzzle_height_m'], '.2f')} m.")
+        L.append(f"- Quadrant elevation of the barrel: {_f(sh['quadrant_elevation_deg'], '.2f')} deg "
+                 f"(95 %: {_iv(iv['quadrant_elevation_deg'], '.2f')} deg); azimuth of fire "
+                 f"{_f(sh['azimuth_deg'], '.2f')} deg (95 %: {_iv(iv['azimuth_deg'], '.2f')} deg).")
+        L.append(f"- Time of flight: {_f(sh['time_of_flight_s'], '.3f')} s (95 %: "
+                 f"{_iv(iv['time_of_flight_s'], '.3f')} s); speed at the first impact "
+                 f"{_f(sh['impact_speed_mps'], '.0f')} m/s (95 %: {_iv(iv['impact_speed_mps'], '.0f')} m/s).")
+        L.append("")
+        L.append("A 95 % credible region means: given the stated measurement uncertainties, constraints and "
+                 "physical model, the muzzle lies inside it with a probability of 95 %. It is not a statement "
+                 "about errors the inputs do not state.")
+        if len(sh["branches"]) > 1:
+            L.append("")
+            L.append("The evidence admits more than one family of solutions:")
+            for b in sh["branches"]:
+                L.append(f"- branch {b['branch']} ({100 * b['mass']:.1f} % of the weight): around {_pos(b['position_m'])}, "
+                         f"range {_iv(b['range_m'])} m (95 %)")
+    if s.get("bullets"):
+        L.append("")
+        L.append("## Which bullet")
+        L.append("The case allows several bullets. Each Monte Carlo sample drew one of them with the stated prior "
+                 "probability; the probability of each after the evidence (posterior) is the share of the weighted "
+                 "solutions made with it. The credible regions above are over all of them together.")
+        L.append("")
+        L.append("| bullet | drag | prior | posterior | accepted solutions | horizontal distance (95 %) |")
+        L.append("|---|---|---|---|---|---|")
+        for b in s["bullets"]:
+            rng = _iv(b["range_m"]) + " m" if "range_m" in b else "—"
+            L.append(f"| {b['name']} (`{b['id']}`) | {b['drag']} | {b['prior']:.2f} | "
+                     f"{_f(b['posterior'], '.3f')} | {b['accepted']} | {rng} |")
+    rf = s.get("refinement")
+    if rf is not None:
+        L.append("")
+        L.append(f"## Refinement with the {_MODEL_NAMES.get(rf['model'], rf['model'])}")
+        if rf.get("status") != "ok":
+            L.append(f"The refinement failed: {rf.get('note')}. The point-mass result above stands alone.")
+        else:
+            r, ch, pm = rf["shooter"], rf["change_from_point_mass"], rf["point_mass_angles_miss_m"]
+            L.append(f"{rf['candidates']} of the point-mass solutions ({rf['draws']} weighted draws from the main "
+                     f"branch) were flown again with the {_MODEL_NAMES.get(rf['model'], rf['model'])}, which adds the "
+                     "bullet's spin and its yaw of repose (spin drift, lift, Magnus force). Fired with the point-mass "
+                     f"launch angles, such a bullet strikes {_f(100 * abs(pm['lateral']['median']), '.1f')} cm to the "
+                     f"{'right' if pm['lateral']['median'] >= 0 else 'left'} and "
+                     f"{_f(100 * abs(pm['vertical']['median']), '.1f')} cm "
+                     f"{'above' if pm['vertical']['median'] >= 0 else 'below'} the point-mass path. With the "
+                     f"launch angles corrected ({rf['iterations']} Newton iterations; remaining miss at most "
+                     f"{_f(1000 * rf['final_miss_m']['max'], '.2f')} mm) and the path turned so that it arrives "
+                     "along the measured direction, the estimate becomes:")
+            L.append("")
+            L.append(f"- muzzle around {_pos(r['position_m'])}, {_f(ch['horizontal_m'], '.2f')} m from the "
+                     "point-mass estimate;")
+            L.append(f"- azimuth of fire {_f(r['azimuth_deg'], '.3f')} deg (change "
+                     f"{_f(ch['azimuth_deg']['median'], '+.4f')} deg), quadrant elevation "
+                     f"{_f(r['quadrant_elevation_deg'], '.3f')} deg (change "
+                     f"{_f(ch['quadrant_elevation_deg']['median'], '+.4f')} deg).")
+            L.append("")
+            L.append("The change is small against the credible region above when the spin effects are small against "
+                     "the evidence's uncertainty; the credible region itself is that of the point-mass solve, "
+                     "moved by the mean change.")
+    L.append("")
+    L.append("## Straight-line comparison")
+    st = s["straight_line"]
+    if st.get("status") in ("ok", "implausible"):
+        L.append(f"Treating the bullet's path as a straight line along the measured direction (as a trajectory rod "
+                 f"or laser does) gives {_pos(st['position_m'])}, a horizontal distance of {_f(st['range_m'])} m.")
+        if st.get("status") == "implausible":
+            L.append(f"This straight-line solution is implausible: {st['note']}.")
+        if sh is not None and "offset_from_curved_m" in st:
+            L.append(f"It lies {_f(st['offset_from_curved_m'], '.2f')} m from the curved-path estimate "
+                     f"(horizontal distance differs by {_f(st['range_difference_m'], '+.1f')} m).")
+    else:
+        L.append(f"Treating the path as a straight line, {st.get('note', 'there is no solution')}.")
+        wr = st.get("without_region_limits", {})
+        if wr.get("status") in ("ok", "implausible"):
+            L.append(f"Ignoring the region limits, the straight line meets the muzzle height band at "
+                     f"{_pos(wr['position_m'])}, {_f(wr['range_m'])} m from the impact.")
+    L.append("")
+    L.append("## What the evidence cannot determine")
+    for line in _limits(res):
+        L.append(f"- {line}")
+    L.append("")
+    L.append("## Method")
+    L.append(f"Monte Carlo propagation of every stated uncertainty ({s['samples']['drawn']} samples, seed "
+             f"{s['samples']['seed']}): the impact positions, the direction of travel (measured directly, or from the "
+             "width, length and axis of the hole's ellipse), the muzzle velocity, the bullet's BC (where its "
+             "uncertainty bc_sigma is stated)"
+             + (", the wind" if not case.wind.calm else "")
+             + ", and the muzzle height, equally likely anywhere in the stated band. For each sample the bullet is "
+             "traced backward in time from the first impact with the point-mass equations of motion; the muzzle is "
+             "where the speed reaches the sampled muzzle velocity, and the unknown speed at impact is the one that "
+             "puts that point at the sampled height above the ground. Every sample is traced in one batched "
+             "computation with a fixed-step fourth-order Runge-Kutta integrator.")
+    if len(case.path_items()) > 1:
+        L.append("")
+        L.append("The items of the bullet's path are fitted jointly: the direction is the line through the sampled "
+                 "impact points, and each directly measured direction weights the samples by its likelihood.")
+        for c in s["path_consistency"]:
+            L.append(f"- {c['item']}: the line through the points and the measured direction differ by "
+                     f"{c['angle_deg']:.2f} deg (combined uncertainty {c['combined_sigma_deg']:.2f} deg, "
+                     f"p = {c['p_value']:.2g}): {'consistent' if c['consistent'] else 'INCONSISTENT'}.")
+    n = s["numerics"]
+    L.append("")
+    L.append(f"Numerical accuracy: time step {1000 * n['dt_s']:.3f} ms; the step-halving estimate of the integration "
+             f"error at the muzzle is {_f(n.get('step_error_m'), '.1e')} m (required below "
+             f"{_f(n.get('step_tolerance_m'), '.1e')} m, a twentieth of the smallest evidence uncertainty). "
+             f"Solutions accepted: {s['samples']['accepted']} (effective sample size {s['samples']['effective']:.0f}).")
+    L.append("")
+    L.append("Credible regions: ellipses in plan view with the shape of the weighted covariance of the solutions, "
+             "scaled to hold exactly 50 % or 95 % of the weighted solutions (per solution branch); intervals are "
+             "equal-tailed.")
+    L.append("")
+    L.append("## Assumptions")
+    for a in s["assumptions"]:
+        L.append(f"- {a}")
+    L.append("")
+    L.append("## Inputs")
+    for _, pr, prior in (getattr(case, "bullets", None) or [(None, case.projectile, None)]):
+        sig = getattr(pr, "bc_sigma", None)
+        L.append(f"- projectile: {pr.name} ({pr.drag.label}), mass {1000 * pr.mass:.2f} g, diameter "
+                 f"{1000 * pr.diameter:.2f} mm" + (f"; prior probability {prior:.2f}" if prior is not None else "")
+                 + (f"; BC relative standard uncertainty (bc_sigma) {100 * sig:.1f} %, sampled" if sig else
+                    "; BC taken as exact (no bc_sigma stated)"))
+    L.append(f"- muzzle velocity {case.muzzle_velocity:.1f} m/s, standard uncertainty "
+             f"{case.muzzle_velocity_sigma:.1f} m/s")
+    c = case.constraints
+    L.append(f"- shooter's ground: {c.describe_ground()}; "
+             f"muzzle {c.muzzle_height[0]:.2f} m to {c.muzzle_height[1]:.2f} m above it")
+    lim = []
+    for k in ("east", "north", "up"):
+        v = getattr(c, k)
+        if v is not None:
+            lim.append(f"{k} {v[0]:.1f} to {v[1]:.1f} m")
+    if c.min_range is not None:
+        lim.append(f"range >= {c.min_range:.1f} m")
+    if c.max_range is not None:
+        lim.append(f"range <= {c.max_range:.1f} m")
+    if lim:
+        L.append("- region limits: " + ", ".join(lim))
+    L.append("")
+    L.append("| item | kind | position E, N, U [m] | uncertainty [m] | direction |")
+    L.append("|---|---|---|---|---|")
+    import numpy as np
+    for e in case.evidence:
+        if e.kind == "direction":
+            d = f"az {math.degrees(e.azimuth):.2f} deg, path angle {math.degrees(e.path_angle):.2f} deg, +-{math.degrees(e.angle_sigma):.2f} deg"
+        elif e.kind == "ellipse":
+            d = (f"ellipse {1000 * e.width:.1f} x {1000 * e.length:.1f} mm (+-{1000 * e.width_sigma:.1f}, "
+                 f"+-{1000 * e.length_sigma:.1f} mm), incidence {math.degrees(math.asin(e.width / e.length)):.1f} deg")
+        else:
+            d = "point only"
+        L.append(f"| {e.id} | {e.description or e.kind} | {', '.join(f'{v:.3f}' for v in e.position)} | "
+                 f"{', '.join(f'{v:.3f}' for v in np.asarray(e.position_sigma))} | {d} |")
+    L.append("")
+    L.append("Files (SHA-256):")
+    for path, h in provenance.get("inputs_sha256", {}).items():
+        L.append(f"- `{path}`: `{h}`")
+    L.append("")
+    L.append(f"Run: `{provenance.get('command', '')}` — reconstruct {provenance.get('version')} at "
+             f"{provenance.get('time_utc')}, seed {provenance.get('seed')}.")
+    L.append("")
+    return "\n".join(L)
+
+
+def _limits(res: SolveResult) -> list[str]:
+    s = res.summary
+    out = []
+    sh = s.get("shooter")
+    if sh is not None:
+        iv = sh["intervals"]["range_m"]
+        reg = sh["region"]
+        width = iv["95"][1] - iv["95"][0]
+        if reg["semi_major_m"] > 5 * max(reg["semi_minor_m"], 1e-6):
+            out.append(f"The distance along the line of fire is much less well determined than the line itself: the "
+                       f"95 % interval of horizontal distance spans {width:.1f} m, while across the line the region is "
+                       f"{2 * reg['semi_minor_m']:.2f} m wide. The distance is set mainly by the muzzle height band "
+                       "and the region limits, not by the impact itself.")
+        if len(sh["branches"]) > 1:
+            out.append("Whether the shot came from the nearer or the farther family of solutions; a measured impact "
+                       "speed or further evidence along the path could separate them.")
+        out.append("Who fired, how the firearm was held, and whether the shooter moved: only the muzzle position "
+                   "is reconstructed, within the stated muzzle height band.")
+    out.append("Anything about errors not stated in the case file: an unrecognised deflection (by glass, a door, "
+               "an intermediate target), a different bullet or load, or a mismeasured angle beyond its stated "
+               "uncertainty would move the result.")
+    if res.case.muzzle_velocity_sigma == 0:
+        out.append("The muzzle velocity was taken as exactly known.")
+    return out

@@ -1,0 +1,104 @@
+"""The rerun recording of an inverse solve: one .rrd with the scene, the candidates, the shooter cloud, the best
+trajectory on a "flight_time" timeline, the straight-line estimate, and the report.
+
+Entity paths (scene frame ENU, metres, z up):
+  scene/evidence/<id>            impact point            scene/evidence/<id>/direction   measured direction (arrow)
+  scene/evidence/<id>/surface    outline of the struck surface (ellipse items)
+  scene/candidates/cNNN          candidate trajectories (line strips coloured by weight: blue low -> red high)
+  scene/shooter/cloud            muzzle positions (accepted solutions, coloured by weight)
+  scene/shooter/best             the best estimate        scene/shooter/region_50, region_95   plan-view ellipses
+  scene/best/path, scene/best/bullet   the best trajectory (bullet on the timeline)
+  scene/straight_line/path, scene/straight_line/shooter   the straight-line estimate
+  plots/speed_mps, plots/mach, plots/height_m            the best trajectory against flight_time
+  report (Markdown), provenance (JSON text)
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+
+from reconstruct.output.recording import recording_for
+
+os.environ.setdefault("RERUN_TELEMETRY_ENABLED", "false")
+
+
+def _colors(w):
+    w = np.asarray(w, float)
+    x = (w - w.min()) / (w.max() - w.min()) if w.max() > w.min() else np.ones_like(w)
+    r = (40 + 215 * x).astype(np.uint8)
+    g = (80 + 60 * (1 - np.abs(2 * x - 1))).astype(np.uint8)
+    b = (255 - 215 * x).astype(np.uint8)
+    return np.stack([r, g, b, np.full_like(r, 255)], 1)
+
+
+def write_case_recording(path, res, report_text: str | None = None, provenance: dict | None = None,
+                         n_candidates: int = 200, n_cloud: int = 5000, seed: int = 0, *, atomic: bool = True) -> None:
+    from reconstruct.inverse import ellipse_outline, trace
+
+    with recording_for(path, atomic) as (rr, rec):
+        rec.log("scene", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        case = res.case
+        sh = res.summary.get("shooter")
+        scale = max(1.0, 0.1 * (sh["range_m"] if sh else 10.0))
+        for e in case.evidence:
+            base = f"scene/evidence/{e.id}"
+            rec.log(base, rr.Points3D([e.position], radii=[max(0.02, float(np.max(e.position_sigma)))],
+                                      labels=[e.id]), static=True)
+            d = e.nominal_direction()
+            if d is not None:
+                rec.log(f"{base}/direction", rr.Arrows3D(origins=[e.position - scale * d], vectors=[scale * d]),
+                        static=True)
+            if e.kind == "ellipse":
+                n = e.normal
+                a = e.long_axis
+                b = np.cross(n, a)
+                half = max(0.25, 0.03 * scale)
+                sq = [e.position + half * (sa * a + sb * b) for sa, sb in ((1, 1), (-1, 1), (-1, -1), (1, -1), (1, 1))]
+                rec.log(f"{base}/surface", rr.LineStrips3D([np.array(sq)]), static=True)
+        sol = res.solutions
+        if sh is not None:
+            w = sol["weight"]
+            acc = np.nonzero(w > 0)[0]
+            rng = np.random.default_rng(seed)
+            cloud = acc if acc.size <= n_cloud else rng.choice(acc, n_cloud, replace=False, p=w[acc] / w[acc].sum())
+            pts = np.stack([sol["e_m"][cloud], sol["n_m"][cloud], sol["u_m"][cloud]], 1)
+            rec.log("scene/shooter/cloud", rr.Points3D(pts, colors=_colors(w[cloud]), radii=0.02 * scale / 10 + 0.01),
+                    static=True)
+            rec.log("scene/shooter/best", rr.Points3D([sh["position_m"]], radii=[0.05 + 0.02 * scale], labels=["best"],
+                                                      colors=[[255, 255, 0, 255]]), static=True)
+            for key, lvl in (("region_95", sh["region"]), ("region_50", sh["region_50"])):
+                strips = []
+                for part in lvl["parts"]:
+                    xy = ellipse_outline(part)
+                    z = np.full((xy.shape[0], 1), np.average(sol["u_m"][acc], weights=w[acc]))
+                    strips.append(np.hstack([xy, z]))
+                rec.log(f"scene/shooter/{key}", rr.LineStrips3D(strips), static=True)
+            cand = acc if acc.size <= n_candidates else rng.choice(acc, n_candidates, replace=False)
+            paths = trace(res, cand)
+            cols = _colors(w[cand])
+            for k, (p, c) in enumerate(zip(paths, cols, strict=True)):
+                rec.log(f"scene/candidates/c{k:03d}", rr.LineStrips3D([p["pos"]], colors=[c]), static=True)
+            best = trace(res, [res.best_index], n_points=200)[0]
+            rec.log("scene/best/path", rr.LineStrips3D([best["pos"]], colors=[[255, 255, 0, 255]]), static=True)
+            for i in range(best["t"].size):
+                rec.set_time("flight_time", duration=float(best["t"][i]))
+                rec.log("scene/best/bullet", rr.Points3D([best["pos"][i]], radii=[0.05]))
+                rec.log("plots/speed_mps", rr.Scalars(float(best["speed"][i])))
+                rec.log("plots/mach", rr.Scalars(float(best["mach"][i])))
+                rec.log("plots/height_m", rr.Scalars(float(best["height"][i])))
+        st = res.summary["straight_line"]
+        if st.get("position_m") is not None:
+            p0 = case.path_items()[0].position
+            rec.log("scene/straight_line/path", rr.LineStrips3D([np.array([st["position_m"], p0])],
+                                                                colors=[[0, 255, 255, 255]]), static=True)
+            rec.log("scene/straight_line/shooter", rr.Points3D([st["position_m"]], radii=[0.05 + 0.02 * scale],
+                                                               labels=["straight line"],
+                                                               colors=[[0, 255, 255, 255]]), static=True)
+        if report_text:
+            rec.log("report", rr.TextDocument(report_text, media_type=rr.MediaType.MARKDOWN), static=True)
+        if provenance:
+            rec.log("provenance", rr.TextDocument(json.dumps(provenance, indent=2)), static=True)
+

@@ -1,0 +1,97 @@
+"""Provenance and plain-text/JSON output helpers shared by every command."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import json
+import math
+import os
+import platform
+import sys
+import tempfile
+from pathlib import Path
+
+from reconstruct import __version__
+
+
+def sha256_file(path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 16), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def provenance(inputs: dict | list | None = None, *, seed=None, settings: dict | None = None,
+               command: list[str] | None = None) -> dict:
+    """Project version, command line, SHA-256 of every input file, seed, model settings, time."""
+    files = {}
+    for p in (inputs or []):
+        try:
+            files[str(p)] = sha256_file(p)
+        except OSError:
+            files[str(p)] = None
+    return {
+        "project": "reconstruct",
+        "version": __version__,
+        "command": " ".join(command if command is not None else sys.argv),
+        "inputs_sha256": files,
+        "seed": seed,
+        "settings": settings or {},
+        "python": platform.python_version(),
+        "time_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+    }
+
+
+def _clean(obj):
+    """JSON-safe: NaN/inf -> None, numpy scalars -> float."""
+    if isinstance(obj, dict):
+        return {str(k): _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
+        try:
+            obj = obj.item()
+        except (ValueError, AttributeError):
+            obj = obj.tolist()
+            return _clean(obj)
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def dumps(obj) -> str:
+    return json.dumps(_clean(obj), indent=2, allow_nan=False)
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def atomic_write_text(path, text: str) -> None:
+    """Write a whole file or nothing: a temp file in the same folder, then rename (single-file exports such as
+    the TUI's; a command's outputs go through reconstruct.output.outputs.OutputSet).
+
+    mkstemp makes the file private (0600); give it the permissions the file had, or a plain open() would give.
+    """
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        try:
+            mode = os.stat(path).st_mode & 0o7777
+        except FileNotFoundError:
+            mode = 0o666 & ~_umask()
+        os.fchmod(fd, mode)
+        with os.fdopen(fd, "w", newline="") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+

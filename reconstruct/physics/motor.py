@@ -1,0 +1,181 @@
+"""Rocket motor: thrust against time, propellant mass flow, and the mass properties that follow it.
+
+Seed 000 (122 mm cargo rocket), Table 1: propellant 20.5 kg, burning time 2.3 s, mean thrust 17 600 N; mass,
+CG and inertias go from initial to final values. Its thrust-time curve (Figure 2, from a static test) is not in
+the text, so without a tabulated curve the motor is a constant ``mean_thrust`` over ``burn_time``.
+
+Conventions
+* t = 0 is the launcher exit (the paper's V0 = 26.7 m/s, p0 = 36 rad/s); the whole burn and the whole
+  propellant mass lie after it unless ``time_in_tube`` says part of the burn happened inside the launcher.
+* Mass flow is proportional to thrust: mdot(t) = m_p T(t) / I_total (one effective exhaust velocity
+  c = I_total / m_p over the burn). The burnt fraction f(t) = I(t) / I_total drives mass, CG and inertias,
+  each linear in f from its initial to its final value (Table 1 gives only the two ends).
+* The thrust factor F_b (seed 000) scales the thrust, not the mass flow: a motor that delivers less impulse
+  (a cold grain, a lower specific impulse) still burns all of its propellant in the same time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from reconstruct.errors import InputError
+from reconstruct.units import to_si
+
+
+@dataclass(frozen=True)
+class Motor:
+    """A thrust-time curve, piecewise linear through (times, thrust); zero outside [0, burn_time]."""
+
+    times: np.ndarray          # s, increasing, times[0] = 0 (launcher exit)
+    thrust: np.ndarray         # N at those times
+    propellant_mass: float     # kg burnt between t = 0 and burn_time
+    label: str = ""
+
+    def __post_init__(self):
+        t = np.asarray(self.times, float)
+        f = np.asarray(self.thrust, float)
+        if t.ndim != 1 or t.size < 2 or f.shape != t.shape:
+            raise ValueError("a thrust curve needs two or more (time, thrust) points")
+        if np.any(np.diff(t) <= 0) or t[0] < 0:
+            raise ValueError("thrust-curve times must start at >= 0 s and increase")
+        if np.any(f < 0):
+            raise ValueError("thrust must be non-negative")
+        if not self.propellant_mass > 0:
+            raise ValueError("propellant mass must be positive")
+        object.__setattr__(self, "times", t)
+        object.__setattr__(self, "thrust", f)
+        seg = 0.5 * (f[1:] + f[:-1]) * np.diff(t)
+        object.__setattr__(self, "_cum", np.concatenate([[0.0], np.cumsum(seg)]))
+
+    # ---- constructors -----------------------------------------------------------------------------------
+    @classmethod
+    def from_mean(cls, mean_thrust: float, burn_time: float, propellant_mass: float) -> "Motor":
+        """Constant thrust ``mean_thrust`` from 0 to ``burn_time`` (seed 000 when only Table 1 is known)."""
+        return cls(np.array([0.0, burn_time]), np.array([mean_thrust, mean_thrust]), propellant_mass,
+                   f"constant {mean_thrust:g} N for {burn_time:g} s")
+
+    # ---- the curve ------------------------------------------------------------------------------------
+    @property
+    def burn_time(self) -> float:
+        return float(self.times[-1])
+
+    @property
+    def total_impulse(self) -> float:
+        return float(self._cum[-1])
+
+    @property
+    def mean_thrust(self) -> float:
+        return self.total_impulse / (self.burn_time - self.times[0])
+
+    @property
+    def exhaust_velocity(self) -> float:
+        """Effective exhaust velocity c = I_total / m_p (m/s); specific impulse = c / g0."""
+        return self.total_impulse / self.propellant_mass
+
+    def thrust_at(self, t) -> np.ndarray:
+        t = np.asarray(t, float)
+        inside = (t >= self.times[0]) & (t <= self.times[-1])
+        return np.where(inside, np.interp(t, self.times, self.thrust), 0.0)
+
+    def impulse(self, t) -> np.ndarray:
+        """Delivered impulse from 0 to t (exact for the piecewise-linear curve)."""
+        t = np.clip(np.asarray(t, float), self.times[0], self.times[-1])
+        j = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, self.times.size - 2)
+        dt = t - self.times[j]
+        span = self.times[j + 1] - self.times[j]
+        slope = (self.thrust[j + 1] - self.thrust[j]) / span
+        return self._cum[j] + self.thrust[j] * dt + 0.5 * slope * dt * dt
+
+    def burnt_fraction(self, t) -> np.ndarray:
+        return self.impulse(t) / self.total_impulse
+
+    def mass_flow(self, t) -> np.ndarray:
+        """Propellant mass flow (kg/s, positive) at t."""
+        return self.thrust_at(t) / self.exhaust_velocity
+
+
+@dataclass(frozen=True)
+class MassProperties:
+    """Initial (launch) and final (burn-out) mass, CG from the nose, axial and transverse inertias."""
+
+    mass0: float
+    mass1: float
+    xcg0: float
+    xcg1: float
+    ix0: float
+    ix1: float
+    iy0: float
+    iy1: float
+
+    def at_fraction(self, f):
+        """(mass, xcg, ix, iy) at burnt fraction f (arrays), linear between the ends."""
+        f = np.asarray(f, float)
+        lin = lambda a, b: a + (b - a) * f  # noqa: E731
+        return lin(self.mass0, self.mass1), lin(self.xcg0, self.xcg1), lin(self.ix0, self.ix1), lin(self.iy0, self.iy1)
+
+
+MOTOR_KEYS = {"propellant_mass", "burn_time", "mean_thrust", "thrust_curve", "time_in_tube", "source", "notes"}
+
+
+def motor_from_table(t: dict, source: str | None, prefix: str = "motor") -> Motor:
+    """``[motor]``: propellant_mass, and either mean_thrust + burn_time or thrust_curve = [["0 s", "0 N"], ...].
+
+    ``time_in_tube`` (optional, default "0 s"): the part of the burn spent inside the launcher before the exit;
+    the curve is shifted so t = 0 is the exit and the propellant burnt in the tube is removed.
+    """
+    if not isinstance(t, dict):
+        raise InputError(source, prefix, "a [motor] table", t)
+    for k in t:
+        if k not in MOTOR_KEYS:
+            raise InputError(source, f"{prefix}.{k}", "one of " + ", ".join(sorted(MOTOR_KEYS)), "unknown field")
+    if "propellant_mass" not in t:
+        raise InputError(source, f"{prefix}.propellant_mass", "the propellant mass with a unit, e.g. '20.5 kg'", None)
+    mp = to_si(t["propellant_mass"], "mass", field=f"{prefix}.propellant_mass", source=source)
+    if not mp > 0:
+        raise InputError(source, f"{prefix}.propellant_mass", "a positive mass", t["propellant_mass"])
+    if "thrust_curve" in t:
+        if "mean_thrust" in t:
+            raise InputError(source, f"{prefix}.mean_thrust", "either thrust_curve or mean_thrust + burn_time, not both",
+                             t["mean_thrust"])
+        rows = t["thrust_curve"]
+        if not isinstance(rows, list) or len(rows) < 2:
+            raise InputError(source, f"{prefix}.thrust_curve", "two or more [time, thrust] pairs such as ['0.1 s', '17 kN']", rows)
+        ts, fs = [], []
+        for j, row in enumerate(rows):
+            if not isinstance(row, list) or len(row) != 2:
+                raise InputError(source, f"{prefix}.thrust_curve[{j}]", "a pair [time, thrust]", row)
+            ts.append(to_si(row[0], "time", field=f"{prefix}.thrust_curve[{j}][0]", source=source))
+            fs.append(to_si(row[1], "force", field=f"{prefix}.thrust_curve[{j}][1]", source=source))
+        if "burn_time" in t:
+            tb = to_si(t["burn_time"], "time", field=f"{prefix}.burn_time", source=source)
+            if abs(tb - ts[-1]) > 1e-9:
+                raise InputError(source, f"{prefix}.burn_time", f"the last time of thrust_curve ({ts[-1]:g} s)", t["burn_time"])
+        label = f"tabulated thrust curve ({len(ts)} points)"
+    else:
+        for k, what in (("mean_thrust", "a force such as '17600 N'"), ("burn_time", "a time such as '2.3 s'")):
+            if k not in t:
+                raise InputError(source, f"{prefix}.{k}", what + " (or a thrust_curve)", None)
+        ft = to_si(t["mean_thrust"], "force", field=f"{prefix}.mean_thrust", source=source)
+        tb = to_si(t["burn_time"], "time", field=f"{prefix}.burn_time", source=source)
+        if not ft > 0:
+            raise InputError(source, f"{prefix}.mean_thrust", "a positive force", t["mean_thrust"])
+        if not tb > 0:
+            raise InputError(source, f"{prefix}.burn_time", "a positive time", t["burn_time"])
+        ts, fs = [0.0, tb], [ft, ft]
+        label = f"constant mean thrust {ft:g} N over {tb:g} s"
+    tube = to_si(t.get("time_in_tube", "0 s"), "time", field=f"{prefix}.time_in_tube", source=source)
+    try:
+        m = Motor(np.array(ts), np.array(fs), mp, label)
+        if tube > 0:
+            if tube >= m.burn_time:
+                raise InputError(source, f"{prefix}.time_in_tube", "less than the burn time", t["time_in_tube"])
+            keep = m.times > tube
+            ts2 = np.concatenate([[0.0], m.times[keep] - tube])
+            fs2 = np.concatenate([[float(m.thrust_at(tube))], m.thrust[keep]])
+            m = Motor(ts2, fs2, mp * (1.0 - float(m.burnt_fraction(tube))), label + f", {tube:g} s of it in the tube")
+    except ValueError as exc:
+        raise InputError(source, prefix, str(exc), None) from None
+    return m
+

@@ -1,0 +1,123 @@
+"""Seed 003 (6-DOF of the 7.62 mm M852 bullet) against this project: Table 1, eq. (15) and the quoted results.
+
+``compare()`` returns rows {quantity, paper, ours, diff, unit, model, note} for `reconstruct validate`.
+The paper's quoted "variable coefficient" results (sec. 6): at QE 1 deg range ~1 km, height 6 m, impact
+velocity ~300 m/s; 7 deg: 2600 m, 125 m, 169 m/s; 15 deg: 3545 m, 388 m, 132 m/s; final roll rates
+14 620 / 11 626 / 10 583 rad/s; times of flight 2.3 / 9.5 / 17 s. V0 = 793 m/s, 12 in twist, sea level,
+no wind. Its Table 1 does not describe the bullet (see TABLE1 notes); we use McCoy's values.
+"""
+
+from __future__ import annotations
+
+import math
+
+
+V0 = 793.0
+TWIST = 0.3048
+
+# (quantity, paper value, ours, unit, note)
+TABLE1 = [
+    ("reference diameter", 7.62, 7.82, "mm", "paper gives the calibre 7.62 mm; McCoy's reference diameter is 0.308 in = 7.82 mm"),
+    ("total length", 71.88, 31.14, "mm", "71.88 mm is the loaded cartridge length; the bullet is 31.14 mm = 1.226 in (3.98 cal)"),
+    ("total mass", 0.385, 0.010886, "kg", "0.385 kg is wrong by 35x; 168 gr = 10.886 g (the text's '10.9 gr' means grams)"),
+    ("axial moment of inertia", 7.2282e-8, 7.22e-8, "kg m^2", "agrees (BRL-MR-3733: 0.722 g cm^2)"),
+    ("transverse moment of inertia", 5.3787e-7, 5.38e-7, "kg m^2", "agrees (BRL-MR-3733: 5.38 g cm^2)"),
+    ("CG from base", 12.03, 12.04, "mm", "agrees (1.54 cal)"),
+]
+
+# QE deg -> quoted values, variable-coefficient case
+QUOTED = {
+    1: {"range_m": 1000.0, "apex_m": 6.0, "impact_velocity_mps": 300.0, "roll_rate_end": 14620.0, "tof_s": 2.3},
+    7: {"range_m": 2600.0, "apex_m": 125.0, "impact_velocity_mps": 169.0, "roll_rate_end": 11626.0, "tof_s": 9.5},
+    15: {"range_m": 3545.0, "apex_m": 388.0, "impact_velocity_mps": 132.0, "roll_rate_end": 10583.0, "tof_s": 17.0},
+}
+# constant-coefficient case (its Table 2 of mean coefficients is not in the text: not reproducible)
+QUOTED_CONSTANT = {1: (1190.0, 6.7, 350.0), 7: (2778.0, 150.0, 124.0), 15: (3410.0, 440.0, 101.0)}
+UNITS = {"range_m": "m", "apex_m": "m", "impact_velocity_mps": "m/s", "roll_rate_end": "rad/s", "tof_s": "s"}
+
+
+def _shot(qe_deg, aero):
+    from reconstruct.physics import drag
+    from reconstruct.physics.atmosphere import StandardAtmosphere
+    from reconstruct.projectiles.projectile import Projectile
+    from reconstruct.inputs.shot import Launch, ModelSettings, Shot
+    proj = Projectile("7.62 mm M852 168 gr (McCoy)", aero.mass or 0.010886, aero.diameter,
+                      drag.from_table(*aero.tables["CD0"], label="McCoy CD0", interpolation="linear"),
+                      length=aero.length, twist=TWIST, id="mccoy-308-168-sierra-m852")
+    return Shot(proj, StandardAtmosphere(), Launch(V0, math.radians(qe_deg)), model=ModelSettings())
+
+
+def run_case(qe_deg, model="6dof", aero=None, engine="auto") -> dict:
+    """Our values for one elevation: range, apex, impact velocity, final spin (rad/s), TOF, max yaw."""
+    from reconstruct.physics import aero as aeromod
+    from reconstruct.flight.simulate import simulate
+    from reconstruct.flight.solvers.mpm import simulate_mpm
+    from reconstruct.flight.solvers.six_dof import simulate_6dof
+    a = aero or aeromod.mccoy_308_168()
+    shot = _shot(qe_deg, a)
+    if model == "6dof":
+        tr = simulate_6dof(shot, a, engine=engine)
+        roll = tr.summary["spin_end_rps"] * 2 * math.pi
+        extra = {"max_alpha_total_deg": tr.summary["max_alpha_total_deg"]}
+    elif model == "mpm":
+        tr = simulate_mpm(shot, a)
+        roll = tr.summary["spin_end_rps"] * 2 * math.pi
+        extra = {}
+    elif model == "point-mass":
+        tr = simulate(shot)
+        roll = math.nan
+        extra = {}
+    else:
+        raise ValueError(model)
+    s = tr.summary
+    return {"range_m": s["range_m"], "apex_m": s["apex_m"], "impact_velocity_mps": s["impact_velocity_mps"],
+            "roll_rate_end": roll, "tof_s": s["tof_s"], **extra, "notes": tr.notes}
+
+
+def compare(elevations=(1, 7, 15), models=("6dof", "point-mass"), engine="auto") -> list[dict]:
+    from reconstruct.physics.stability import spin_rate
+    rows = []
+    for q, paper, ours, unit, note in TABLE1:
+        rows.append({"quantity": f"Table 1: {q}", "paper": paper, "ours": ours, "diff": ours - paper, "unit": unit,
+                     "model": "data", "note": note})
+    p0 = spin_rate(V0, TWIST)
+    rows.append({"quantity": "eq. (15) muzzle spin, 793 m/s, 12 in", "paper": None, "ours": p0, "diff": None,
+                 "unit": "rad/s", "model": "data",
+                 "note": "p0 = 2 pi V0 / (eta D), eta in calibres/turn (the text's '1/18 calibres per turn' means 18)"})
+    for model in models:
+        for qe in elevations:
+            ours = run_case(qe, model, engine=engine)
+            for k, paper in QUOTED[qe].items():
+                v = ours.get(k)
+                if v is None or (isinstance(v, float) and math.isnan(v)):
+                    continue
+                note = ""
+                if model == "6dof" and ours.get("max_alpha_total_deg", 0) > 20:
+                    note = (f"our 6-DOF yaw grows to {ours['max_alpha_total_deg']:.0f} deg subsonic (McCoy's CMq+CMa_dot > 0 "
+                            "and CMp_alpha < 0 below Mach 1): the bullet does not fly point-first")
+                rows.append({"quantity": f"QE {qe} deg: {k}", "paper": paper, "ours": float(v), "diff": float(v) - paper,
+                             "unit": UNITS[k], "model": model, "note": note})
+    for qe in elevations:
+        r, h, v = QUOTED_CONSTANT[qe]
+        rows.append({"quantity": f"QE {qe} deg: constant-coefficient range / height / velocity", "paper": f"{r:g} / {h:g} / {v:g}",
+                     "ours": None, "diff": None, "unit": "m / m / m/s", "model": "-",
+                     "note": "not reproducible: the paper's Table 2 (mean coefficients) is not in the text"})
+    return rows
+
+
+def format_rows(rows) -> str:
+    out = [f"{'quantity':58s} {'model':10s} {'paper':>12s} {'ours':>12s} {'diff':>10s}  unit"]
+    for r in rows:
+        def f(v):
+            if v is None:
+                return "-"
+            if isinstance(v, str):
+                return v
+            return f"{v:.5g}"
+        out.append(f"{r['quantity']:58s} {r['model']:10s} {f(r['paper']):>12s} {f(r['ours']):>12s} {f(r['diff']):>10s}  {r['unit']}"
+                   + (f"  ({r['note']})" if r["note"] else ""))
+    return "\n".join(out)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    print(format_rows(compare(models=("6dof", "mpm", "point-mass"))))
