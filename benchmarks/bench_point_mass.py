@@ -15,7 +15,7 @@ import numpy as np
 from reconstruct.projectiles import bullets
 from reconstruct.physics.atmosphere import StandardAtmosphere
 from reconstruct.flight.integrate import Event, integrate
-from reconstruct.flight.simulate import initial_state
+from reconstruct.flight.shot_path import initial_state
 from reconstruct.flight.solvers import point_mass_fast as fast
 from reconstruct.flight.solvers.point_mass import PointMass
 

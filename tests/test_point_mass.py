@@ -100,7 +100,7 @@ def test_vacuum_range_with_simulate():
 
 
 def test_plane_event_wall():
-    from reconstruct.flight.simulate import plane_event
+    from reconstruct.flight.shot_path import plane_event
     p, atm = b308(), StandardAtmosphere()
     model = PointMass(p, atm)
     # a wall at 300 m, tilted 30 deg from vertical, facing the shooter

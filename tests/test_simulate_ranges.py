@@ -18,7 +18,8 @@ from reconstruct.physics.atmosphere import ConstantAtmosphere, StandardAtmospher
 from reconstruct.cli import app
 from reconstruct.projectiles.projectile import Projectile
 from reconstruct.inputs.shot import Launch, ModelSettings, Shot
-from reconstruct.flight.simulate import NO_GROUND_DEPTH_M, simulate
+from reconstruct.flight.shot_path import NO_GROUND_DEPTH_M
+from reconstruct.flight.simulate import simulate
 
 runner = CliRunner()
 G = 9.80665

@@ -15,7 +15,7 @@ class Trajectory:
     ``t`` (n,), ``pos`` (n, 3), ``vel`` (n, 3), ``mach`` (n,) at the output points;
     ``summary`` holds range (return to the muzzle's height), apex, time of flight, impact
     velocity and angle, drift, where and why the computed path ended (``end``, ``end_x_m`` ...) and the
-    requested ranges it did not reach (``unreached_ranges_m``, simulate.account_for_requests);
+    requested ranges it did not reach (``unreached_ranges_m``, shot_path.account_for_requests);
     ``extra`` holds per-point extras (spin, yaw) when a solver has them.
     """
 
@@ -63,7 +63,7 @@ def summarize(level_hit, apex_hit, end_t, end_state, mach_end: float | None = No
     flight and impact values refer to the end of the computed path and ``range_m`` is None.
     A path that goes on below the muzzle's height (to a stated ground, or with no ground to a requested
     range) keeps range, time of flight and impact values at the return to muzzle height; ``end_*`` give
-    where it ended, and simulate.account_for_requests rewrites ``end`` to say why.
+    where it ended, and shot_path.account_for_requests rewrites ``end`` to say why.
     """
     def f(v):
         return None if v is None or not math.isfinite(v) else float(v)

@@ -271,7 +271,7 @@ def simulate_with_model(shot, ext: ModelExtension | str | Path):
     """Simulate ``shot`` with the extended model (point mass + the file's effects). Returns a Trajectory."""
     from reconstruct.diagnosis.effects import ExtendedPointMass, Setup
     from reconstruct.flight.integrate import integrate
-    from reconstruct.flight.simulate import _to_trajectory, standard_events
+    from reconstruct.flight.shot_path import standard_events, to_trajectory
     if not isinstance(ext, ModelExtension):
         ext = read_model_file(ext)
     s2, notes = apply_to_shot(shot, ext)
@@ -292,7 +292,7 @@ def simulate_with_model(shot, ext: ModelExtension | str | Path):
     m = s2.model
     sol = integrate(model, 0.0, y0, m.max_time, method=m.method, dt=m.dt, rtol=m.rtol, atol=m.atol,
                     max_step=m.max_step, events=standard_events(s2), record=True)
-    tr = _to_trajectory(s2, model, sol)
+    tr = to_trajectory(s2, model, sol)
     tr.notes.extend(notes)
     tr.notes.append("extended model: " + ", ".join(ext.names()) if ext.effects else "extended model: no effects")
     tr.model = f"{s2.model.solver} + extended model"

@@ -25,6 +25,7 @@ import numpy as np
 from reconstruct.physics import aero as aeromod
 from reconstruct.errors import InputError
 from reconstruct.flight.integrate import integrate
+from reconstruct.flight.shot_path import initial_state, standard_events, to_trajectory
 from reconstruct.flight.trajectory import Trajectory
 from reconstruct.flight.solvers.point_mass import G0, earth_rotation_shot_frame
 
@@ -126,7 +127,6 @@ def build(shot, aero=None, **factors) -> ModifiedPointMass:
 def simulate_mpm(shot, aero=None, *, form_factor=1.0, lift_factor=1.0, magnus_factor=1.0, yaw_drag_factor=1.0,
                  drag="aero", spin=None) -> Trajectory:
     """One MPM trajectory for a Shot (integrator settings and output points from its [model])."""
-    from reconstruct.flight.simulate import _to_trajectory, initial_state, standard_events
     from reconstruct.physics.stability import linear_theory, spin_rate
     model = build(shot, aero, form_factor=form_factor, lift_factor=lift_factor, magnus_factor=magnus_factor,
                   yaw_drag_factor=yaw_drag_factor, drag=drag)
@@ -141,7 +141,7 @@ def simulate_mpm(shot, aero=None, *, form_factor=1.0, lift_factor=1.0, magnus_fa
     m = shot.model
     sol = integrate(model, 0.0, y0, m.max_time, method=m.method, dt=m.dt, rtol=m.rtol, atol=m.atol,
                     max_step=m.max_step, events=standard_events(shot), record=True)
-    tr = _to_trajectory(shot, model, sol)
+    tr = to_trajectory(shot, model, sol)
     states = sol.sample(0, tr.t)
     aR, _, _ = model.terms(states)
     u = model.air_velocity(states)
