@@ -14,6 +14,7 @@ import typer
 from typer.core import TyperArgument, TyperOption
 from typer.testing import CliRunner
 
+import reconstruct.data
 from reconstruct import __version__
 
 from reconstruct.validation import validate
@@ -112,7 +113,7 @@ def test_missing_reference_file_names_it(tmp_path, monkeypatch):
 
 
 @pytest.mark.parametrize("content,what", [("", "an empty file"), ("ammo;0.465G7;65gr;3200ft/s\n", "no 'rifle;' line"),
-                                          ((Path(validate.__file__).parent / "data" / "reference" / "reference_outputs"
+                                          ((Path(reconstruct.data.__file__).parent / "reference" / "reference_outputs"
                                             / "gehtsoft_g7_nowind.txt").read_text().replace("3200.0", "x"),
                                            "not numbers")])
 def test_damaged_reference_file_is_blamed_not_the_only_argument(tmp_path, monkeypatch, content, what):

@@ -7,10 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import reconstruct.data
 from reconstruct.physics import drag
 from reconstruct.units import FT, GRAIN, INCH
 
-DATA = Path(drag.__file__).parent / "data"
+DATA = Path(reconstruct.data.__file__).parent
 
 
 def raw_table(name):

@@ -6,11 +6,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import reconstruct.data
 from reconstruct.physics import aero as aeromod
 from reconstruct.physics import stability as st
 from reconstruct.physics.atmosphere import StandardAtmosphere
 
-REF = Path(aeromod.__file__).resolve().parent / "data" / "reference"  # packaged copy of ../shared/reference
+REF = Path(reconstruct.data.__file__).resolve().parent / "reference"  # packaged copy of ../shared/reference
 FT = 0.3048
 
 

@@ -298,7 +298,8 @@ def validate(json_out: bool = typer.Option(False, "--json", help="print one JSON
              no_diagnosis: bool = typer.Option(False, "--no-diagnosis", help="do not diagnose the tables we cannot reproduce")):
     """Reproduce the seed papers' tables and print paper value, ours, and the difference."""
     from reconstruct.output import report
-    from reconstruct.validation.validate import print_results, run_all
+    from reconstruct.validation.group import print_results
+    from reconstruct.validation.validate import run_all
     try:  # an unknown or empty --only, or a missing or damaged reference file (named)
         results = run_all(only=only, progress=err, diagnose=not no_diagnosis)
     except InputError as exc:

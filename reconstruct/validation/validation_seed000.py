@@ -8,8 +8,9 @@ own fitting factors fitted to Table 4 "Exp." beside the paper's Table 5.
 
 from __future__ import annotations
 
-
 import numpy as np
+
+from reconstruct.validation.group import Group
 
 
 def group_seed000():
@@ -17,7 +18,6 @@ def group_seed000():
     from reconstruct.firing.fitting_factors import TABLE4, TABLE5, TABLE6, FACTOR_NAMES, find_theta_unit, seed000_comparison, table6_from_table5
     from reconstruct.projectiles.rocket import seed000_rocket
     from reconstruct.flight.solvers.six_dof import Environment, run_rocket_batch
-    from reconstruct.validation.validate import Group
 
     g = Group("seed000", "122 mm cargo rocket: burn-out (Table 4), fitting factors (Tables 5, 6)",
               ["Table 1 mass properties, mean thrust 17 600 N constant over 2.3 s from the launcher exit (Figure 2's "
@@ -80,5 +80,5 @@ def group_seed000():
 
 if __name__ == "__main__":  # pragma: no cover
     from rich.console import Console
-    from reconstruct.validation.validate import print_results
+    from reconstruct.validation.group import print_results
     print_results([group_seed000().to_json()], Console())
