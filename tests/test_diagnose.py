@@ -156,7 +156,7 @@ def test_cli_json_report_model_file_and_recording(tmp_path):
     assert "rms" in out["nominal"] and "held_out" in out["gain"]
     assert out["provenance"]["inputs_sha256"]
     assert "crosswind" in (tmp_path / "r.md").read_text()
-    from reconstruct.inputs.model_file import read_model_file
+    from reconstruct.diagnosis.model_file import read_model_file
     assert read_model_file(tmp_path / "m.toml").names() == ["crosswind"]
     paths = entity_paths(tmp_path / "d.rrd")
     assert any(p.startswith("/diagnose/residuals/z_m/extended") for p in paths), sorted(paths)[:5]
@@ -178,7 +178,7 @@ def test_cli_bad_session_exits_2_without_output(tmp_path, csv):
 
 def test_extended_model_from_the_file_predicts_the_measured_hits(tmp_path):
     """The model file written by diagnose, applied through simulate_with_model, moves the path onto the hits."""
-    from reconstruct.inputs.model_file import read_model_file, simulate_with_model, write_model_file
+    from reconstruct.diagnosis.model_file import read_model_file, simulate_with_model, write_model_file
     from reconstruct.inputs.shot import shot_from_dict
     from reconstruct.flight.simulate import simulate
     case, res = run_case("crosswind", 8)

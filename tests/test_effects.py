@@ -91,7 +91,7 @@ def test_separation_hints_exist_for_the_classic_pairs():
 
 
 def test_model_file_roundtrip_and_apply_to_shot(tmp_path):
-    from reconstruct.inputs.model_file import apply_to_shot, read_model_file, simulate_with_model
+    from reconstruct.diagnosis.model_file import apply_to_shot, read_model_file, simulate_with_model
     from reconstruct.inputs.shot import shot_from_dict
     from reconstruct.flight.simulate import simulate
     text = """

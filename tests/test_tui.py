@@ -415,7 +415,7 @@ def test_diagnose_names_the_cause_accepts_and_exports(tmp_path):
                 app.screen.query_one("#path").value = str(tmp_path / name)
                 await pilot.press("enter")
                 await pilot.pause()
-            from reconstruct.inputs.model_file import read_model_file
+            from reconstruct.diagnosis.model_file import read_model_file
             ext = read_model_file(tmp_path / "model.toml")
             assert [e.name for e in ext.effects] == ["drag_scale"]
             report = (tmp_path / "report.md").read_text()

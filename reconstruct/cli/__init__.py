@@ -1,4 +1,10 @@
-"""The `reconstruct` command line (typer). Every command is a thin layer over library calls."""
+"""The `reconstruct` command line (typer). Every command is a thin layer over library calls.
+
+This package holds `simulate`, `validate` and the entry point (`main`, `run`, the console script); each other command
+lives in its own module and registers itself on `app`: `solve`, `diagnose`, `firing_table`, `tui`, `bullets`,
+`examples`, with `common` (exit codes, errors, warnings, output paths) shared by all. It may import every folder; none
+imports it. The library modules are imported inside the commands so that `reconstruct --help` and a bad argument stay
+fast (deferred: heavy: scipy, numba, rerun and textual load only for the command that needs them)."""
 
 from __future__ import annotations
 
@@ -175,7 +181,7 @@ def simulate(
             if s.model.solver != "point-mass":
                 raise InputError("command line", "--model-file", "the point-mass solver (an extended model is a point-mass model)",
                                  s.model.solver)
-            from reconstruct.inputs.model_file import simulate_with_model
+            from reconstruct.diagnosis.model_file import simulate_with_model
             tr = simulate_with_model(s, model_file)
             s.inputs = dict(s.inputs, **{str(model_file): "model file"})
         else:

@@ -25,7 +25,7 @@ def run_diagnose(session_file: Path, *, json_out=False, rrd=None, report=None, m
     from reconstruct.output import report as rep
     from reconstruct.diagnosis.diagnose import diagnose
     from reconstruct.output.diagnose_report import markdown
-    from reconstruct.inputs.model_file import dumps as model_dumps
+    from reconstruct.diagnosis.model_file import dumps as model_dumps
     from reconstruct.inputs.observations import load_session
     from reconstruct.diagnosis.diagnose import check_threshold
 

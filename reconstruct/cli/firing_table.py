@@ -38,7 +38,7 @@ def firing_table(
         shot, spec = ftmod.load_input(shot_file)
         ext_notes = []
         if model_file is not None:
-            from reconstruct.inputs.model_file import apply_to_shot, read_model_file
+            from reconstruct.diagnosis.model_file import apply_to_shot, read_model_file
             shot, ext_notes = apply_to_shot(shot, read_model_file(model_file))
             shot.inputs = dict(shot.inputs, **{str(model_file): "model file"})
         # inputs are loaded: the output is checked now, before any work

@@ -68,7 +68,7 @@ def run_solve(case_file: Path, *, samples=None, seed=None, model="point-mass", r
             if len(getattr(case, "bullets", None) or []) > 1:
                 raise InputError("command line", "--model-file", "a case with a single bullet (this case lists "
                                  f"{len(case.bullets)} possible bullets)", str(model_file))
-            from reconstruct.inputs.model_file import apply_to_case, read_model_file
+            from reconstruct.diagnosis.model_file import apply_to_case, read_model_file
             case, ext_notes = apply_to_case(case, read_model_file(model_file))
             case.inputs = list(case.inputs) + [str(model_file)]
         if model != "point-mass":

@@ -30,6 +30,7 @@ import numpy as np
 
 from reconstruct.constants import DEG, G0, MOA, MRAD, NATO_MIL, OMEGA_EARTH
 from reconstruct.units import FT, GRAIN, INCH, YARD
+from reconstruct.inputs.observations import Motor
 from reconstruct.physics.wind import ConstantWind
 
 GRAM = 1e-3
@@ -955,7 +956,6 @@ def _rocket_case(effect, rng, second=None) -> dict:
     from reconstruct.projectiles.bullets import projectile_from_table
     from reconstruct.physics.atmosphere import StandardAtmosphere
     from reconstruct.flight.integrate import integrate
-    from reconstruct.inputs.observations import Motor
 
     hidden = [e for e in (effect, second) if e]
     truth = {"effects": hidden, "scenario": "rocket", "values": {}}

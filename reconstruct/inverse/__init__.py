@@ -1,5 +1,9 @@
 """Where was the shooter: a Monte Carlo inverse solve from scene evidence (see docs/solve.md).
 
+The folder `inverse/` holds this one module (inverse.py before the layout of issue 10, kept whole: splitting it is not
+a pure move). It may import `flight/`, `inputs/` (a Case comes in), `projectiles/`, `physics/` and the top-level
+modules; `output/` (the case report and recording) imports it, never the reverse.
+
 Method
 ------
 Every stated uncertainty is sampled: the impact points (``position_sigma``), the direction of travel (measured

@@ -699,8 +699,8 @@ def diagnose_report(view: DiagnoseView) -> str:
 
 
 def diagnose_model_file(view: DiagnoseView) -> str:
-    """The extended model file of reconstruct.inputs.model_file (as `reconstruct diagnose --model-file-out`)."""
-    from reconstruct.inputs.model_file import dumps
+    """The extended model file of reconstruct.diagnosis.model_file (as `reconstruct diagnose --model-file-out`)."""
+    from reconstruct.diagnosis.model_file import dumps
     return dumps(view.raw)
 
 
