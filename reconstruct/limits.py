@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 from reconstruct.constants import DEG, G0
 from reconstruct.errors import InputError
+import numpy as np
 
 
 @dataclass(frozen=True)
@@ -375,7 +376,6 @@ def estimate_flight(v0: float, qe: float, *, k: float, gravity: float = G0, heig
 
 def drag_k(projectile, atmosphere, v0: float) -> float:
     """k = rho S Cd(M0) / (2 m) at the muzzle (1/m)."""
-    import numpy as np
     try:
         rho, a = atmosphere.density_and_sound_speed(np.array([atmosphere.altitude_m]))
         rho, a = float(rho[0]), float(a[0])

@@ -21,6 +21,13 @@ from reconstruct import __version__
 
 from reconstruct.cli import common as cli_common
 from reconstruct.errors import InputError
+from dataclasses import replace
+import importlib
+import os
+import signal
+import sys
+import traceback
+from typer._click.exceptions import ClickException
 
 # Plain (click) help: option texts print literally ([solver] stays [solver]) and flags carry no <bool> placeholder.
 CONTEXT = {"help_option_names": ["-h", "--help"]}
@@ -54,7 +61,7 @@ def _main_options(
 ):
     """Forensic exterior ballistics: simulate, reconstruct, diagnose."""
     cli_common.state["debug"] = debug
-    from reconstruct.projectiles import bullets
+    from reconstruct.projectiles import bullets  # deferred: heavy (the library and scipy load only for the command that runs)
     bullets.configure(bullets_db or [])
 
 
@@ -84,16 +91,15 @@ def simulate(
     model_file: Optional[Path] = typer.Option(None, "--model-file", help="an extended model written by `diagnose --model-file-out`"),
 ):
     """Simulate one shot and print its summary and trajectory table."""
-    from dataclasses import replace
 
-    from reconstruct import limits
+    from reconstruct import limits  # deferred: heavy (the library and scipy load only for the command that runs)
 
-    from reconstruct.output import report
+    from reconstruct.output import report  # deferred: heavy (the library and scipy load only for the command that runs)
 
-    from reconstruct.inputs import shot as shotmod
-    from reconstruct.flight.simulate import flat_fire_departure, simulate as run
+    from reconstruct.inputs import shot as shotmod  # deferred: heavy (the library and scipy load only for the command that runs)
+    from reconstruct.flight.simulate import flat_fire_departure, simulate as run  # deferred: heavy (the library and scipy load only for the command that runs)
 
-    from reconstruct.output.outputs import OutputSet
+    from reconstruct.output.outputs import OutputSet  # deferred: heavy (the library and scipy load only for the command that runs)
     outs = OutputSet("simulate")   # from here on every file read counts as an input no output may replace
     try:
         src = "command line"
@@ -303,9 +309,9 @@ def validate(json_out: bool = typer.Option(False, "--json", help="print one JSON
                                                 "(an unknown name lists the groups)"),
              no_diagnosis: bool = typer.Option(False, "--no-diagnosis", help="do not diagnose the tables we cannot reproduce")):
     """Reproduce the seed papers' tables and print paper value, ours, and the difference."""
-    from reconstruct.output import report
-    from reconstruct.validation.group import print_results
-    from reconstruct.validation.validate import run_all
+    from reconstruct.output import report  # deferred: heavy (the library and scipy load only for the command that runs)
+    from reconstruct.validation.group import print_results  # deferred: heavy (the library and scipy load only for the command that runs)
+    from reconstruct.validation.validate import run_all  # deferred: heavy (the library and scipy load only for the command that runs)
     try:  # an unknown or empty --only, or a missing or damaged reference file (named)
         results = run_all(only=only, progress=err, diagnose=not no_diagnosis)
     except InputError as exc:
@@ -318,7 +324,6 @@ def validate(json_out: bool = typer.Option(False, "--json", help="print one JSON
 
 def _register_optional():
     """Commands that live in their own modules (one module, one job)."""
-    import importlib
     for mod in ("solve", "diagnose", "firing_table", "tui", "bullets", "examples"):
         try:
             m = importlib.import_module(f"reconstruct.cli.{mod}")
@@ -351,19 +356,14 @@ def _on_sigint(signum, frame):
 
 def _written() -> str:
     """What an interrupt leaves: an OutputSet removes its temporaries, so either nothing or a complete set."""
-    from reconstruct.output.outputs import committed
+    from reconstruct.output.outputs import committed  # deferred: heavy (the library and scipy load only for the command that runs)
     done = committed()
     return "nothing written" if not done else "after all outputs were written (" + ", ".join(done) + ")"
 
 
 def main(argv: list[str] | None = None) -> int:
     """The console entry point: no traceback ever reaches the user (exit 70 names a bug, --debug shows it)."""
-    import os
-    import signal
-    import sys
-    import traceback
 
-    from typer._click.exceptions import ClickException  # typer 0.29 vendors click
 
     args = list(sys.argv[1:] if argv is None else argv)
     json_out = "--json" in args
@@ -413,7 +413,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run() -> None:  # pragma: no cover - the console script
-    import sys
     sys.exit(main())
 
 

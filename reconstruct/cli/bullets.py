@@ -64,8 +64,8 @@ def bullets_list(
                                               "('223' finds .223 and 5.56)"),
 ):
     """List the bullets (shipped and user databases)."""
-    from reconstruct.projectiles import bullets
-    from reconstruct.output import report
+    from reconstruct.projectiles import bullets  # deferred: heavy (the library and scipy load only for the command that runs)
+    from reconstruct.output import report  # deferred: heavy (the library and scipy load only for the command that runs)
     try:
         rows = [bullets.summary_row(b) for b in bullets.list_ids()]
     except InputError as exc:
@@ -87,8 +87,8 @@ def bullets_list(
 def bullets_show(bullet_id: str = typer.Argument(..., help="id or alias"),
                  json_out: bool = typer.Option(False, "--json", help="print one JSON object on stdout")):
     """Show one bullet: sources, BC and its uncertainty, sectional density, Cd and G7 form factor against Mach."""
-    from reconstruct.output import report
-    from reconstruct.projectiles.bullet_info import bullet_details, print_details
+    from reconstruct.output import report  # deferred: heavy (the library and scipy load only for the command that runs)
+    from reconstruct.projectiles.bullet_info import bullet_details, print_details  # deferred: heavy (the library and scipy load only for the command that runs)
     try:
         info = bullet_details(bullet_id)
     except InputError as exc:
@@ -107,8 +107,8 @@ def bullets_check(
 ):
     """Check a bullet database completely: every file parsed into a projectile, [aero] and motor tables too, ids
     and aliases unique. Every problem is listed with its file and field; exit 2 if there is any."""
-    from reconstruct.projectiles import bullets
-    from reconstruct.output import report
+    from reconstruct.projectiles import bullets  # deferred: heavy (the library and scipy load only for the command that runs)
+    from reconstruct.output import report  # deferred: heavy (the library and scipy load only for the command that runs)
     rep = bullets.check(dirs or None)
     if json_out:
         print(report.dumps({"checked": [str(p) for p in rep.checked],

@@ -13,6 +13,7 @@ from typing import Optional
 import typer
 
 from reconstruct.errors import InputError
+from reconstruct.cli.common import say_warning
 
 
 def _err(msg: str):
@@ -22,14 +23,14 @@ def _err(msg: str):
 def run_diagnose(session_file: Path, *, json_out=False, rrd=None, report=None, model_file_out=None,
                  effects: Optional[str] = None, threshold: float = 10.0, no_loso: bool = False,
                  quiet: bool = False, command=None) -> dict:
-    from reconstruct.output import report as rep
-    from reconstruct.diagnosis.diagnose import diagnose
-    from reconstruct.output.diagnose_report import markdown
-    from reconstruct.diagnosis.model_file import dumps as model_dumps
-    from reconstruct.inputs.observations import load_session
-    from reconstruct.diagnosis.diagnose import check_threshold
+    from reconstruct.output import report as rep  # deferred: heavy (the library and scipy load only for the command that runs)
+    from reconstruct.diagnosis.diagnose import diagnose  # deferred: heavy (the library and scipy load only for the command that runs)
+    from reconstruct.output.diagnose_report import markdown  # deferred: heavy (the library and scipy load only for the command that runs)
+    from reconstruct.diagnosis.model_file import dumps as model_dumps  # deferred: heavy (the library and scipy load only for the command that runs)
+    from reconstruct.inputs.observations import load_session  # deferred: heavy (the library and scipy load only for the command that runs)
+    from reconstruct.diagnosis.diagnose import check_threshold  # deferred: heavy (the library and scipy load only for the command that runs)
 
-    from reconstruct.output.outputs import OutputSet
+    from reconstruct.output.outputs import OutputSet  # deferred: heavy (the library and scipy load only for the command that runs)
 
     check_threshold(threshold)      # nan, inf, 0, -1: refused before anything runs
     # all or nothing (outputs.py); from here on every file read counts as an input no output may replace
@@ -82,16 +83,15 @@ def register(app: typer.Typer) -> None:
         no_loso: bool = typer.Option(False, "--no-held-out", help="skip the leave-one-shot-out gain"),
     ):
         """Confront the model with measured data: what it gets wrong, the named cause, the extended model, the gain."""
-        from reconstruct.output import report as rep
-        from reconstruct.diagnosis.diagnose import to_json
-        from reconstruct.output.diagnose_report import markdown
+        from reconstruct.output import report as rep  # deferred: heavy (the library and scipy load only for the command that runs)
+        from reconstruct.diagnosis.diagnose import to_json  # deferred: heavy (the library and scipy load only for the command that runs)
+        from reconstruct.output.diagnose_report import markdown  # deferred: heavy (the library and scipy load only for the command that runs)
         try:
             res = run_diagnose(session_file, json_out=json_out, rrd=rrd, report=report, model_file_out=model_file_out,
                                effects=effects, threshold=threshold, no_loso=no_loso, command=sys.argv)
         except (InputError, ValueError, KeyError) as exc:
             from reconstruct.cli import common as cli_common
             cli_common.fail(exc, cli_common.EXIT_INPUT, json_out=json_out)  # with --json also the error object
-        from reconstruct.cli.common import say_warning
         for w in res.get("warnings", []):     # the verdict's caveats also reach a reader of stderr
             say_warning(w)
         if json_out:

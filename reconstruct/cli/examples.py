@@ -19,8 +19,8 @@ def examples(
     json_out: bool = typer.Option(False, "--json", help="print one JSON object (the files written) on stdout"),
 ):
     """Copy the example cases, shots and sessions (with their CSVs and data files) into DIR to edit and run."""
-    from reconstruct.output import report
-    from reconstruct.inputs.examples import copy_examples
+    from reconstruct.output import report  # deferred: heavy (the library and scipy load only for the command that runs)
+    from reconstruct.inputs.examples import copy_examples  # deferred: heavy (the library and scipy load only for the command that runs)
     try:
         written = copy_examples(target, force=force)
     except FileExistsError as exc:

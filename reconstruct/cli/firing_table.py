@@ -29,9 +29,9 @@ def firing_table(
 ):
     """Firing table: range, time of flight, drift, apex, angle of fall, remaining velocity and unit corrections
     for a range of quadrant elevations."""
-    from reconstruct.firing import firing_table as ftmod
-    from reconstruct.output import report
-    from reconstruct.output.outputs import OutputSet
+    from reconstruct.firing import firing_table as ftmod  # deferred: heavy (the library and scipy load only for the command that runs)
+    from reconstruct.output import report  # deferred: heavy (the library and scipy load only for the command that runs)
+    from reconstruct.output.outputs import OutputSet  # deferred: heavy (the library and scipy load only for the command that runs)
 
     outs = OutputSet("firing-table")   # from here on every file read counts as an input no output may replace
     try:

@@ -18,6 +18,8 @@ from rich.console import Console
 from rich.table import Table
 
 from reconstruct.errors import InputError
+from reconstruct.cli import common as cli_common
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 MODELS = ("point-mass", "mpm", "6dof")
 CSV_COLUMNS = ["e_m", "n_m", "u_m", "weight", "branch", "sample", "range_m", "muzzle_height_m",
@@ -42,15 +44,14 @@ def samples_csv(res) -> str:
 def run_solve(case_file: Path, *, samples=None, seed=None, model="point-mass", rrd=None, report_md=None,
               json_out=False, samples_out=None, model_file=None, refine_candidates=None, console_out: Console | None = None, console_err: Console | None = None,
               command: list[str] | None = None) -> int:
-    from reconstruct.cli import common as cli_common
-    from reconstruct.output import report
-    from reconstruct.output.case_report import markdown
-    from reconstruct.inverse import solve
-    from reconstruct.inputs.scene import load_case
+    from reconstruct.output import report  # deferred: heavy (the library and scipy load only for the command that runs)
+    from reconstruct.output.case_report import markdown  # deferred: heavy (the library and scipy load only for the command that runs)
+    from reconstruct.inverse import solve  # deferred: heavy (the library and scipy load only for the command that runs)
+    from reconstruct.inputs.scene import load_case  # deferred: heavy (the library and scipy load only for the command that runs)
 
     out = console_out or Console()
     err = console_err or cli_common.err   # one line per error off a terminal, not wrapped at 80 columns
-    from reconstruct.output.outputs import OutputSet
+    from reconstruct.output.outputs import OutputSet  # deferred: heavy (the library and scipy load only for the command that runs)
     outs = OutputSet("solve")   # from here on every file read counts as an input no output may replace
     try:
         if model not in MODELS:
@@ -92,7 +93,6 @@ def run_solve(case_file: Path, *, samples=None, seed=None, model="point-mass", r
             cli_common.print_json_error(exc)
         return cli_common.EXIT_INPUT
 
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
     with outs, Progress(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(), console=err,
                         transient=True, disable=not err.is_terminal) as bar:
         task = bar.add_task("solving", total=1.0)

@@ -21,7 +21,7 @@ def register(app: typer.Typer) -> None:
         """The terminal application: edit a case, solve it, simulate, diagnose (keys: F1 help)."""
         if path is not None and not path.is_file():
             cli_common.fail(f"{path}: expected an existing CASE.toml, SESSION.toml or SHOT.toml file", 2)
-        from reconstruct.tui import app as tui_app
+        from reconstruct.tui import app as tui_app  # deferred: heavy (the library and scipy load only for the command that runs)
         why = tui_app.needs_terminal()
         if why:
             cli_common.fail(why, cli_common.EXIT_INPUT)

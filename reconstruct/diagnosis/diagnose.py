@@ -37,6 +37,9 @@ from reconstruct.diagnosis.effects import CATALOGUE, Context, ExtendedPointMass,
 from reconstruct.errors import InputError
 from reconstruct.flight.integrate import Event, integrate
 from reconstruct.inputs.observations import ANCHORS, COLUMN_OF, QUANTITIES, UNIT_OF, Observations, Session
+from reconstruct.inputs.observations import parse_observation_rows
+from reconstruct.inputs.observations import LABEL_OF
+from reconstruct.inputs.observations import session_from_dict
 
 PENALTY = 1e3          # normalised residual given to an observation the model path never reaches
 DEFAULT_THRESHOLD = 10.0
@@ -345,7 +348,7 @@ class Problem:
     def whiten(self, r: np.ndarray) -> np.ndarray:
         if self.L is None:
             return r
-        from scipy.linalg import solve_triangular
+        from scipy.linalg import solve_triangular  # deferred: heavy (scipy)
         return solve_triangular(self.L, r.T if r.ndim == 2 else r, lower=True).T
 
     def norm(self, pred_c: np.ndarray) -> np.ndarray:
@@ -638,7 +641,6 @@ def _applicable(ev: Evaluator, effects: list[str] | None) -> tuple[list[str], di
 
 def spin_drift_at(ev: Evaluator, fit: Fit) -> float | None:
     """Lateral drift (m) of the fitted spin-drift term for the first shot at the longest time of flight."""
-    from reconstruct.inputs.observations import parse_observation_rows
     s = ev.session
     try:
         probe = parse_observation_rows([{"shot": s.shots[0].id, "t_s": ev.ctx.max_t, "z_m": 0.0}], s.shot_ids,
@@ -1086,7 +1088,6 @@ def _probe_difference(ev: Evaluator, fa: Fit, fb: Fit) -> str | None:
     """Where (beyond what was measured) the two fitted models differ most, in units of the default sigmas."""
     s = ev.session
     xmax = max(ev.ctx.max_x, ev.ctx.max_t * np.mean([sh.muzzle_velocity for sh in s.shots]) * 0.7, 1.0)
-    from reconstruct.inputs.observations import parse_observation_rows
     rows = []
     for sh in s.shots[:1]:
         for f in (0.25, 0.5, 1.0, 1.5):
@@ -1110,7 +1111,6 @@ def _probe_difference(ev: Evaluator, fa: Fit, fb: Fit) -> str | None:
     if best is None or best[0] < 3:
         return None
     z, q, x, diff = best
-    from reconstruct.inputs.observations import LABEL_OF, UNIT_OF
     return (f"measure the {LABEL_OF[q]} at {x:.0f} m downrange: the two fitted models differ there by {diff:.3g} "
             f"{UNIT_OF[q]} ({z:.0f} default sigmas)")
 
@@ -1231,7 +1231,6 @@ def diagnose_table(rows: list[dict], *, session: dict, source: str = "table", ba
     Returns the diagnosis (as ``diagnose(...)``, without internals); ``result["selected"]`` are the effect names,
     ``result["conclusion"]`` the sentence naming the cause.
     """
-    from reconstruct.inputs.observations import session_from_dict
     doc = {k: v for k, v in session.items() if k != "observations"}
     ses = session_from_dict(doc, source, base_dir, rows=rows)
     return to_json(diagnose(ses, effects=effects, threshold=threshold, loso=loso, progress=progress))

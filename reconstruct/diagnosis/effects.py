@@ -32,6 +32,15 @@ from reconstruct.constants import DEG, G0, MOA, MRAD, NATO_MIL, OMEGA_EARTH
 from reconstruct.units import FT, GRAIN, INCH, YARD
 from reconstruct.inputs.observations import Motor
 from reconstruct.physics.wind import ConstantWind
+from reconstruct.physics.wind import LayeredWind
+from reconstruct.physics.atmosphere import StationAtmosphere
+from reconstruct.projectiles.bullets import load
+from reconstruct.flight.integrate import integrate
+from reconstruct.flight.solvers.point_mass import PointMass
+from reconstruct.physics.wind import ConstantWind as CW
+from reconstruct.projectiles.bullets import projectile_from_table
+from reconstruct.physics.atmosphere import StandardAtmosphere
+from reconstruct.flight.integrate import Event
 
 GRAM = 1e-3
 SPIN_DECAY_S = 30.0   # e-folding time of the spin in the spin-drift law (small arms: 20-40 s)
@@ -729,7 +738,6 @@ ROCKET_CD = [[0.0, 0.30], [0.6, 0.30], [0.8, 0.32], [0.95, 0.40], [1.05, 0.48], 
 
 
 def _layered_cross(mean, rng, spread=0.2, length=1000.0, vertical=0.0, tail=0.0):
-    from reconstruct.physics.wind import LayeredWind
     starts = tuple(float(s) for s in np.arange(0.0, 6.0 * length, length / 4))
     vecs = tuple((tail * (1 + spread * rng.uniform(-1, 1)), vertical * (1 + spread * rng.uniform(-1, 1)),
                   mean * (1 + spread * rng.uniform(-1, 1))) for _ in starts)
@@ -748,11 +756,6 @@ def hidden_effect_case(effect: str | None, rng: np.random.Generator, *, scenario
     Returns {"session": TOML-like dict, "rows": observation rows, "truth": {...}} where truth holds the effect
     names and their true values in the catalogue's parameterisation (and, for spin drift, the true drift).
     """
-    from reconstruct.physics.atmosphere import StationAtmosphere
-    from reconstruct.projectiles.bullets import load
-    from reconstruct.flight.integrate import integrate
-    from reconstruct.flight.solvers.point_mass import PointMass
-    from reconstruct.physics.wind import ConstantWind as CW
 
     scen = scenario or SCENARIO_OF.get(effect, "range")
     if scen == "rocket":
@@ -953,9 +956,6 @@ def hidden_effect_case(effect: str | None, rng: np.random.Generator, *, scenario
 
 def _rocket_case(effect, rng, second=None) -> dict:
     """Seed 000's 122 mm rocket on the point-mass proxy: burn-out radar, tracked positions, impact range."""
-    from reconstruct.projectiles.bullets import projectile_from_table
-    from reconstruct.physics.atmosphere import StandardAtmosphere
-    from reconstruct.flight.integrate import integrate
 
     hidden = [e for e in (effect, second) if e]
     truth = {"effects": hidden, "scenario": "rocket", "values": {}}
@@ -998,7 +998,6 @@ def _rocket_case(effect, rng, second=None) -> dict:
     wind = _layered_cross(0.0, rng, length=4000.0, tail=0.0)
     model = ExtendedPointMass(proj, StandardAtmosphere(0.0), wind, G0, st, motor)
     y0 = st.initial_state()
-    from reconstruct.flight.integrate import Event
     sol = integrate(model, 0.0, y0, 200.0, method="dopri5", rtol=1e-10, atol=1e-9, max_step=0.05, record=True,
                     events=[Event("ground", lambda t, y, i: y[:, 1], terminal=True, direction=-1)])
     rows = []

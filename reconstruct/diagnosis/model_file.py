@@ -34,6 +34,17 @@ import numpy as np
 from reconstruct.diagnosis.effects import CATALOGUE
 from reconstruct.errors import InputError
 from reconstruct.units import to_si
+from reconstruct.output.report import atomic_write_text
+from reconstruct.inputs.shot import read_toml
+from reconstruct.diagnosis.effects import Context
+from reconstruct.diagnosis.effects import _drag_elev_params
+from reconstruct.physics.drag import GRID_STEP, DragCurve
+from reconstruct.inputs.observations import constant_wind_plus
+from reconstruct.diagnosis.effects import ExtendedPointMass, Setup
+from reconstruct.flight.integrate import integrate
+from reconstruct.flight.shot_path import standard_events, to_trajectory
+from reconstruct.inputs.shot import Launch, Shot
+from reconstruct.physics.wind import ConstantWind
 
 KIND_OF_UNIT = {"m/s": "velocity", "s": "time", "rad": "angle", "m": "length"}
 SIMULATION_SIDE = {"drag_scale", "drag_mach_shape", "muzzle_velocity_offset", "air_density", "range_wind",
@@ -112,12 +123,10 @@ def dumps(result: dict, ctx=None) -> str:
 
 
 def write_model_file(path, result: dict) -> None:
-    from reconstruct.output.report import atomic_write_text
     atomic_write_text(path, dumps(result))
 
 
 def read_model_file(path) -> ModelExtension:
-    from reconstruct.inputs.shot import read_toml
     path = Path(path)
     doc = read_toml(path)
     src = str(path)
@@ -206,7 +215,6 @@ def read_model_file(path) -> ModelExtension:
 
 
 def _options(name):
-    from reconstruct.diagnosis.effects import Context
     e = CATALOGUE[name]
     if not callable(getattr(e, "options", None)):
         return []
@@ -218,7 +226,6 @@ def _options(name):
 
 
 def _all_params(name):
-    from reconstruct.diagnosis.effects import _drag_elev_params, Context
     e = CATALOGUE[name]
     if callable(e.params):
         ctx = Context(False, False, False, False, False, False, 0.0, 3, 1.0, set(), False, 1.0, 1.0, 1.0)
@@ -228,8 +235,6 @@ def _all_params(name):
 
 def apply_to_shot(shot, ext: ModelExtension):
     """(Shot, notes): the extension folded into a Shot where a Shot can carry it; notes say what it cannot."""
-    from reconstruct.physics.drag import GRID_STEP, DragCurve
-    from reconstruct.inputs.observations import constant_wind_plus
     notes = []
     proj, launch, wind = shot.projectile, shot.launch, shot.wind
     for e in ext.effects:
@@ -269,9 +274,6 @@ def apply_to_shot(shot, ext: ModelExtension):
 
 def simulate_with_model(shot, ext: ModelExtension | str | Path):
     """Simulate ``shot`` with the extended model (point mass + the file's effects). Returns a Trajectory."""
-    from reconstruct.diagnosis.effects import ExtendedPointMass, Setup
-    from reconstruct.flight.integrate import integrate
-    from reconstruct.flight.shot_path import standard_events, to_trajectory
     if not isinstance(ext, ModelExtension):
         ext = read_model_file(ext)
     s2, notes = apply_to_shot(shot, ext)
@@ -312,8 +314,6 @@ def apply_to_case(case, ext: ModelExtension):
     velocity or mass carry over; winds, Coriolis and launch-angle or azimuth biases describe the session's day
     and range and are not applied (the scene has its own [wind] and latitude, and its angles are the unknowns).
     """
-    from reconstruct.inputs.shot import Launch, Shot
-    from reconstruct.physics.wind import ConstantWind
     keep = ModelExtension(**{**ext.__dict__, "effects": [e for e in ext.effects if e.name in TRANSFERS_TO_CASE]})
     shot = Shot(case.projectile, case.atmosphere, Launch(case.muzzle_velocity), ConstantWind())
     s2, notes = apply_to_shot(shot, keep)

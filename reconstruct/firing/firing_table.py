@@ -28,6 +28,12 @@ import numpy as np
 from reconstruct.errors import InputError
 from reconstruct.firing.fitting_factors import FactorPolynomials, polynomials_from_table
 from reconstruct.units import to_si
+from reconstruct.projectiles.rocket import rocket_for_projectile
+from reconstruct import limits
+from reconstruct.flight.integrate import Event, integrate
+from reconstruct.projectiles.rocket import Factors
+import csv
+import io
 
 FT_KEYS = {"elevations", "qe_from", "qe_to", "qe_step"}
 # perturbation order inside a block of 11 trajectories per elevation
@@ -57,7 +63,6 @@ ARTILLERY_CALIBRE_M = 0.020   # 20 mm and more: a shell (artillery, cannon), not
 
 def default_spec(shot, source, ff: dict | None = None) -> FiringTableSpec:
     """The default elevations for the shot's projectile (a rocket or a calibre of 20 mm and more: artillery)."""
-    from reconstruct.projectiles.rocket import rocket_for_projectile
     big = rocket_for_projectile(shot.projectile) is not None or shot.projectile.diameter >= ARTILLERY_CALIBRE_M
     kind = "artillery or rocket" if big else "small arms"
     deg, text = DEFAULT_ELEVATIONS_DEG[kind]
@@ -125,7 +130,6 @@ def _elevations_in_range(el, fields, typed, source) -> None:
 def _factors_in_range(factors, el, source) -> None:
     """The thrust and drag fitting factors F_b, K at the table's elevations within their stated ranges
     (reconstruct.limits). F_l is a signed lift correction (seed 000 fits values of -30 to 40) and is not bounded."""
-    from reconstruct import limits
     f = factors.at(el)
     for name, vals in (("F_b", f.thrust), ("K", f.drag)):
         for j, x in enumerate(np.atleast_1d(vals)):
@@ -136,7 +140,7 @@ def _factors_in_range(factors, el, source) -> None:
 def load_input(path):
     """(Shot, FiringTableSpec) from a SHOT.toml with an optional [firing_table] table (default elevations without
     one, see default_spec) and optional [fitting_factors]."""
-    from reconstruct.inputs import shot as shotmod
+    from reconstruct.inputs import shot as shotmod  # deferred: heavy (scipy)
     path = Path(path)
     doc = shotmod.read_toml(path)
     ft = doc.pop("firing_table", None)
@@ -146,7 +150,6 @@ def load_input(path):
     launch = doc.get("launch")
     if isinstance(launch, dict) and "quadrant_elevation" not in launch:   # the table gives the elevations
         doc["launch"] = {**launch, "quadrant_elevation": "0 deg"}
-    from reconstruct import limits
     with limits.collecting() as warns:
         s = shotmod.shot_from_dict(doc, src, path.parent, check_numerics=False)
         s.inputs = {src: "shot", **shotmod.referenced_files(doc, path)}
@@ -186,7 +189,7 @@ class _PointMassFT:
     """Point-mass rhs with per-trajectory wind offset, density and sound-speed scales, drag factor."""
 
     def __init__(self, shot, wind_offset, dens, snd, drag):
-        from reconstruct.flight.solvers.point_mass import PointMass
+        from reconstruct.flight.solvers.point_mass import PointMass  # deferred: heavy (scipy)
         self.pm = PointMass(shot.projectile, shot.atmosphere, shot.wind, shot.model.gravity, shot.launch.latitude,
                             shot.launch.azimuth, wind_offset=wind_offset)
         self.dens, self.snd, self.drag = dens, snd, drag
@@ -219,8 +222,6 @@ def _station_temperature(atm) -> float:
 
 def compute(shot, spec: FiringTableSpec, progress=None) -> dict:
     """The firing table: {"solver", "rows": [...], "notes", "perturbations"}; rows in SI with units in key names."""
-    from reconstruct.flight.integrate import Event, integrate
-    from reconstruct.projectiles.rocket import Factors, rocket_for_projectile
     el = spec.elevations
     n_el = el.size
     T0 = _station_temperature(shot.atmosphere)
@@ -300,8 +301,6 @@ CSV_COLUMNS = ("qe_deg", "range_m", "tof_s", "drift_m", "apex_m", "angle_of_fall
 
 
 def to_csv(table: dict) -> str:
-    import csv
-    import io
     cols = list(CSV_COLUMNS)
     if table["rows"] and "F_b" in table["rows"][0]:
         cols += ["F_b", "F_l", "K"]

@@ -13,6 +13,8 @@ from reconstruct.flight.solvers.point_mass import PointMass, PointMass2D
 from reconstruct.flight.shot_path import (account_for_requests, end_depth, ground_stated, initial_state, mach_plain,
                                           output_times, requested_extent, standard_events, to_trajectory)
 from reconstruct.flight.trajectory import Trajectory, summarize
+from reconstruct.flight.solvers import point_mass_fast as fast
+from reconstruct.physics.wind import ConstantWind
 
 
 def build_model(shot: Shot, **kw):
@@ -64,8 +66,6 @@ def simulate(shot: Shot) -> Trajectory:
 # ---- the compiled fast path: same RK4, same tables, no Python per step ------------------------------------------
 
 def _compiled_eligible(shot: Shot) -> bool:
-    from reconstruct.flight.solvers import point_mass_fast as fast
-    from reconstruct.physics.wind import ConstantWind
     m = shot.model
     return (m.solver == "point-mass" and m.method in ("auto", "rk4") and fast.available()
             and isinstance(shot.wind, ConstantWind) and shot.launch.latitude is None
@@ -105,7 +105,6 @@ def _first_crossing(g_prev, g_next, falling=True):
 
 
 def _simulate_compiled(shot: Shot) -> Trajectory:
-    from reconstruct.flight.solvers import point_mass_fast as fast
     m = shot.model
     w = shot.wind
     extent = requested_extent(shot)
@@ -170,7 +169,6 @@ def _simulate_compiled(shot: Shot) -> Trajectory:
 
 
 def replace_model(shot: Shot, **kw) -> Shot:
-    from dataclasses import replace
     return replace(shot, model=replace(shot.model, **kw))
 
 
@@ -263,7 +261,6 @@ def _simulate_flat_fire_analytic(shot: Shot) -> Trajectory:
 
 def flat_fire_departure(shot: Shot, tolerance_m: float = 0.01, step_m: float = 10.0) -> float | None:
     """First range (m) where numerical flat-fire drop differs from point-mass by more than tolerance_m."""
-    from dataclasses import replace
     end = shot.model.max_range or 2000.0
     ranges = tuple(np.arange(step_m, end + 1e-9, step_m))
     # compare along the whole path to `end`, below the muzzle's height too (no ground plane)

@@ -48,6 +48,8 @@ from reconstruct.errors import InputError
 from reconstruct.inputs.shot import Launch, _check_keys, parse_atmosphere, parse_launch, parse_projectile, parse_wind, read_toml
 from reconstruct.units import to_si
 from reconstruct.physics.wind import ConstantWind, Wind
+from reconstruct.inputs.shot import referenced_files
+from reconstruct.physics.wind import LayeredWind
 
 QUANTITIES = ("t", "x", "y", "z", "v")
 COLUMN_OF = {"t": "t_s", "x": "x_m", "y": "y_m", "z": "z_m", "v": "v_mps"}
@@ -508,7 +510,6 @@ def load_session(path) -> Session:
     path = Path(path)
     doc = read_toml(path)
     sess = session_from_dict(doc, str(path), path.parent)
-    from reconstruct.inputs.shot import referenced_files
     sess.inputs = {str(path): "session", **sess.inputs, **referenced_files(doc, path)}
     return sess
 
@@ -530,7 +531,6 @@ def residuals(obs: Observations, predicted: np.ndarray) -> dict:
 
 def constant_wind_plus(wind: Wind, offset) -> Wind:
     """The told wind plus a constant vector (tail, vertical, cross) — used by model extensions."""
-    from reconstruct.physics.wind import LayeredWind
     off = np.asarray(offset, float)
     if isinstance(wind, ConstantWind):
         return ConstantWind(wind.tail + off[0], wind.vertical + off[1], wind.cross + off[2])

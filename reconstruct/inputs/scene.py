@@ -33,6 +33,9 @@ from reconstruct import limits
 from reconstruct.errors import InputError
 from reconstruct.inputs.shot import _check_keys, parse_atmosphere, parse_projectile, read_toml
 from reconstruct.units import to_si
+import csv
+from reconstruct.projectiles import bullets as bdb
+from reconstruct.inputs.shot import referenced_files
 
 CASE_KEYS = {"case", "bullet", "bullet_weights", "projectile", "launch", "evidence", "constraints", "atmosphere", "wind", "solver"}
 CASE_TABLE_KEYS = {"id", "title", "description", "story"}
@@ -254,7 +257,6 @@ def load_terrain(path, source=None, field_name="constraints.terrain") -> Terrain
     """Read a terrain CSV: a header line ``e_m,n_m,u_m`` (east, north, height of the ground; metres, scene frame),
     then one line per grid node, in any order; the nodes must form a complete rectilinear grid (every distinct E
     with every distinct N exactly once, at least 2 x 2). Lines starting with ``#`` and blank lines are skipped."""
-    import csv
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -746,7 +748,6 @@ def _case_from_dict(doc: dict, source: str | None = None, base_dir: Path | None 
 def parse_bullets(doc: dict, source) -> list:
     """``bullet = ["id1", "id2", ...]`` with optional ``bullet_weights = [w1, w2, ...]`` (prior probabilities,
     bare positive numbers, normalised to sum 1; default equal): [(id, Projectile, prior)]. [] for a single bullet."""
-    from reconstruct.projectiles import bullets as bdb
     ids = doc.get("bullet")
     if not isinstance(ids, list):
         return []
@@ -797,6 +798,5 @@ def load_case(path) -> Case:
     if isinstance(atm, dict) and isinstance(atm.get("profile"), str):
         p = Path(atm["profile"])
         case.inputs.append(str(p if p.is_absolute() else path.parent / p))
-    from reconstruct.inputs.shot import referenced_files
     case.inputs += [f for f in referenced_files(doc, path) if f not in case.inputs]   # e.g. a cd_file
     return case

@@ -14,6 +14,7 @@ from reconstruct.errors import InputError
 from reconstruct.projectiles.projectile import Projectile
 from reconstruct.units import to_si
 from reconstruct.physics.wind import ConstantWind, LayeredWind, Wind
+from reconstruct.physics.atmosphere import StandardAtmosphere, atmosphere_from_table
 
 SOLVERS = ("point-mass", "point-mass-2d", "flat-fire", "flat-fire-analytic", "mpm", "6dof", "rocket-6dof")
 METHODS = ("auto", "rk4", "dopri5")
@@ -210,7 +211,6 @@ def parse_model(t: dict, source) -> ModelSettings:
 
 
 def parse_atmosphere(t: dict | None, source, base_dir):
-    from reconstruct.physics.atmosphere import StandardAtmosphere, atmosphere_from_table
     if t is None:
         return StandardAtmosphere()
     return atmosphere_from_table(t, source)
@@ -267,7 +267,6 @@ def read_toml(path) -> dict:
 def referenced_files(doc: dict, path) -> dict:
     """Files a SHOT/CASE/SESSION document names besides itself (bullet database files, a cd_file, an atmosphere
     profile), path -> role: for provenance, and so that no output of the command may replace them."""
-    from reconstruct.projectiles import bullets
     base = Path(path).parent
     found: dict = {}
     proj = doc.get("projectile")

@@ -59,6 +59,14 @@ import numpy as np
 from reconstruct.flight.integrate import Event, integrate
 from reconstruct.inputs.scene import Case, angles_from_direction, tangent_basis
 from reconstruct.flight.solvers.point_mass import PointMass
+from reconstruct.projectiles.bullets import bc_sigma_of
+from dataclasses import replace
+from reconstruct.physics import aero as aeromod
+from reconstruct.errors import InputError
+from reconstruct.flight.solvers import six_dof
+from reconstruct.flight.solvers.mpm import ModifiedPointMass
+from reconstruct.flight.solvers.six_dof import SixDof
+from reconstruct.inputs.scene import direction_from_angles
 
 LEVELS = (0.5, 0.95)
 DEFAULT_SAMPLES = 20000
@@ -271,7 +279,6 @@ def sample_evidence(case: Case, n: int, rng: np.random.Generator) -> dict:
 
 
 def _bc_sigma(projectile) -> float:
-    from reconstruct.projectiles.bullets import bc_sigma_of
     return bc_sigma_of(projectile)
 
 
@@ -701,7 +708,6 @@ def _several_bullets(case, S_, rng, dt, atm, reach, rho_lo, prog):
     """Several possible bullets: each sample draws its bullet from the prior weights; one batched solve per bullet
     over its samples; the weights are normalised over all bullets together (an impact speed likelihood, say, then
     favours the bullet whose paths match it)."""
-    from dataclasses import replace
     n = S_["P"].shape[0]
     bl = case.bullets
     prior = np.array([b[2] for b in bl], float)
@@ -1105,7 +1111,6 @@ def assumptions(case: Case) -> list[str]:
                  "bullet is one of " + ", ".join(f"{b[0]} (prior {b[2]:.2f})" for b in bl) + ", drawn per sample "
                  "with those prior weights; no other bullet is considered")
         a[0] = a[0].replace(f"({case.projectile.drag.label})", "(" + "; ".join(b[1].drag.label for b in bl) + ")")
-    from reconstruct.projectiles.bullets import bc_sigma_of
     for _, pr, _w in (bl or [(None, case.projectile, None)]):
         sig = bc_sigma_of(pr)
         a.append(f"the drag of {pr.id or pr.name} is scaled per sample by a factor normal about 1 with standard deviation "
@@ -1136,8 +1141,6 @@ def _bullet_field(case: Case, k: int = 0) -> str:
 def refinement_inputs(case: Case, model: str) -> list:
     """(projectile, aero set, twist) per possible bullet for ``model``; InputError naming the field when the
     projectile lacks what the model needs (a twist for the spin, 6-DOF coefficients for the yaw of repose)."""
-    from reconstruct.physics import aero as aeromod
-    from reconstruct.errors import InputError
     if model not in REFINE_MODELS:
         raise InputError("command line", "--model", "one of point-mass, " + ", ".join(REFINE_MODELS), model)
     out = []
@@ -1168,7 +1171,6 @@ def refinement_inputs(case: Case, model: str) -> list:
 def _shoot(kind, proj, aero_set, twist, atm, latitude, S, mv, qe, az, P, d, wind, dt, max_time):
     """Fire candidates forward from muzzles S (n, 3) ENU with (qe, az) and stop on the plane through the impact
     P normal to the direction d. ``kind``: "pm" (point mass), "mpm", "6dof". Returns (pos, vel, t) ENU."""
-    from reconstruct.flight.solvers import six_dof
     n = S.shape[0]
     fwd, right = _frames(az)
     up = np.array([0.0, 0.0, 1.0])
@@ -1211,8 +1213,6 @@ def _shoot(kind, proj, aero_set, twist, atm, latitude, S, mv, qe, az, P, d, wind
 
 
 def _mpm_rows():
-    from reconstruct.flight.solvers.mpm import ModifiedPointMass
-    from reconstruct.flight.solvers.six_dof import SixDof
 
     class MPMRows(ModifiedPointMass):
         """MPM with a per-trajectory constant wind (shot frame) for a batch of candidates."""
@@ -1295,7 +1295,6 @@ def refine(res: SolveResult, model: str = "mpm", *, candidates: int | None = Non
     k = rows.size
     S = np.stack([sol["e_m"][rows], sol["n_m"][rows], sol["u_m"][rows]], 1)
     P = np.stack([sol["impact_e_m"][rows], sol["impact_n_m"][rows], sol["impact_u_m"][rows]], 1)
-    from reconstruct.inputs.scene import direction_from_angles
     d = direction_from_angles(np.radians(sol["impact_azimuth_deg"][rows]), np.radians(sol["impact_path_angle_deg"][rows]))
     mv = sol["muzzle_velocity_mps"][rows]
     qe0 = np.radians(sol["quadrant_elevation_deg"][rows])

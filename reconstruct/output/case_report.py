@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 
 from reconstruct.inverse import SolveResult
+import numpy as np
 
 
 _MODEL_NAMES = {"mpm": "modified point-mass model", "6dof": "six-degree-of-freedom rigid-body model"}
@@ -209,7 +210,6 @@ def markdown(res: SolveResult, provenance: dict) -> str:
     L.append("")
     L.append("| item | kind | position E, N, U [m] | uncertainty [m] | direction |")
     L.append("|---|---|---|---|---|")
-    import numpy as np
     for e in case.evidence:
         if e.kind == "direction":
             d = f"az {math.degrees(e.azimuth):.2f} deg, path angle {math.degrees(e.path_angle):.2f} deg, +-{math.degrees(e.angle_sigma):.2f} deg"

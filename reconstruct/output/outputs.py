@@ -37,6 +37,8 @@ from pathlib import Path
 from typing import ClassVar
 
 from reconstruct.errors import InputError
+import select
+import time
 
 STDOUT = "-"
 
@@ -468,8 +470,6 @@ def run_isolated(fn: Callable[[str], None], path: str, time_limit: float | None 
     if not hasattr(os, "fork"):
         fn(path)
         return
-    import select
-    import time
     limit = WRITE_TIME_LIMIT_S if time_limit is None else time_limit
     sys.stdout.flush()
     sys.stderr.flush()

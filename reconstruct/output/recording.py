@@ -71,7 +71,7 @@ def recording_into(path):
     """Yield (rr, rec) streaming into exactly ``path``; flush and close it (time-limited) at the end.
 
     Raises WriteFailed when the file could not be written completely; the caller removes ``path``."""
-    import rerun as rr
+    import rerun as rr  # deferred: heavy (rerun)
     rec = rr.RecordingStream("reconstruct")
     try:
         rec.save(str(path))
@@ -143,5 +143,5 @@ def write_trajectories(path, trajectories: dict, report_text: str | None = None,
 
 def entity_paths(path) -> set[str]:
     """Entity paths present in a recording (read back with rerun.chunk.RrdReader)."""
-    from rerun.chunk import RrdReader
+    from rerun.chunk import RrdReader  # deferred: heavy (rerun)
     return {str(ch.entity_path) for ch in RrdReader(str(path)).stream().to_chunks()}

@@ -9,6 +9,7 @@ from reconstruct.projectiles import bullets
 
 from reconstruct.physics import drag
 from reconstruct.units import FT, GRAIN, INCH
+from rich.table import Table
 
 SHOW_MACH = (0.5, 0.8, 0.9, 1.0, 1.1, 1.2, 1.5, 2.0, 2.5, 3.0)
 
@@ -63,7 +64,6 @@ def bullet_details(bullet_id: str) -> dict:
 
 
 def print_details(info: dict, console) -> None:
-    from rich.table import Table
     console.print(f"[bold]{escape(info['name'])}[/]  ({escape(info['id'])}; {escape(str(info['calibre']))}; "
                   f"aliases {escape(', '.join(info['aliases'])) or '—'})")
     console.print(f"file {escape(info['file'])}", highlight=False)

@@ -7,6 +7,7 @@ import math
 from dataclasses import dataclass, field
 
 from reconstruct.physics.drag import DragCurve, reference_area, sectional_density
+from dataclasses import replace
 
 
 @dataclass(frozen=True)
@@ -35,7 +36,6 @@ class Projectile:
         return sectional_density(self.mass, self.diameter)
 
     def with_drag(self, drag: DragCurve) -> "Projectile":
-        from dataclasses import replace
         return replace(self, drag=drag)
 
     def spin_rate(self, muzzle_velocity: float) -> float:

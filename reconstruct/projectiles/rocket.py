@@ -196,7 +196,7 @@ def rocket_from_entry(raw: dict, source: str | None = None) -> Rocket:
 
 
 def load_rocket(rocket_id: str, source: str | None = None, field_: str = "bullet") -> Rocket:
-    from reconstruct.projectiles import bullets
+    from reconstruct.projectiles import bullets  # deferred: heavy (scipy)
     try:
         bid = bullets.resolve_id(rocket_id)
     except KeyError:
@@ -209,7 +209,7 @@ def rocket_for_projectile(projectile) -> Rocket | None:
     pid = getattr(projectile, "id", None)
     if not pid:
         return None
-    from reconstruct.projectiles import bullets
+    from reconstruct.projectiles import bullets  # deferred: heavy (scipy)
     try:
         raw = bullets.raw(pid)
     except KeyError:

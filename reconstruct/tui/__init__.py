@@ -9,5 +9,5 @@ Launch with ``reconstruct tui [CASE.toml | SESSION.toml | SHOT.toml]`` or ``pyth
 
 def run(path=None) -> int:
     """Run the application; the exit code (0, 2 without a terminal, 70 if it could not start)."""
-    from reconstruct.tui.app import run as run_app
+    from reconstruct.tui.app import run as run_app  # deferred: heavy (scipy,textual,textual_plotext)
     return run_app(path)

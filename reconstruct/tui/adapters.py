@@ -18,6 +18,26 @@ import numpy as np
 
 from reconstruct.projectiles.bullets import CATEGORIES
 from reconstruct.errors import InputError
+from reconstruct.inputs.examples import examples_dir
+from reconstruct.inputs.shot import read_toml
+from reconstruct.projectiles import bullets
+import tomllib
+from reconstruct.output.report import atomic_write_text
+import os
+import stat
+from reconstruct.units import percent, to_si
+from reconstruct.inputs.shot import SOLVERS
+from reconstruct.inputs.shot import shot_from_dict
+from reconstruct.output.recording import entity_paths as ep
+from reconstruct.inputs.scene import case_from_dict
+import hashlib
+from reconstruct import inverse
+from reconstruct.output.report import provenance
+from reconstruct.output.case_report import markdown
+from reconstruct.output.recording_case import write_case_recording
+from reconstruct.inputs.observations import load_session as ls
+from reconstruct.diagnosis.model_file import dumps
+from reconstruct.output.recording_diagnose import write_diagnosis
 
 # --------------------------------------------------------------------------------------------------------------
 # Files: what kind of TOML is this, reading, writing
@@ -26,12 +46,10 @@ from reconstruct.errors import InputError
 
 def cases_dir() -> Path:
     """The shipped examples (inside the installed package; `reconstruct examples DIR` copies them out to edit)."""
-    from reconstruct.inputs.examples import examples_dir
     return examples_dir()
 
 
 def read_doc(path) -> dict:
-    from reconstruct.inputs.shot import read_toml
     return read_toml(path)
 
 
@@ -70,7 +88,6 @@ def case_inputs(doc: dict, source, base_dir: Path | None = None) -> list[str]:
         return list(load_case(source).inputs)
     # an edited (or never saved) document: what load_case would add to the case file, from the document itself
     case = parse_case(doc, source, base_dir)
-    from reconstruct.projectiles import bullets
     out = []
     bid = doc.get("bullet")
     for b in (bid if isinstance(bid, list) else [bid]):
@@ -178,14 +195,10 @@ def dumps_toml(doc: dict, header: str | None = None) -> str:
 
 def save_doc(doc: dict, path, header: str | None = None) -> Path:
     """Write a document atomically (whole file or nothing); checks that it reads back to the same data."""
-    import tomllib
 
-    from reconstruct.output.report import atomic_write_text
     text = dumps_toml(doc, header)
     if tomllib.loads(text) != _plain(doc):
         raise ValueError("internal error: the TOML written would not read back to the same data")
-    import os
-    import stat
     path = Path(path)
     if path.exists():
         mode = stat.S_IMODE(path.stat().st_mode)
@@ -217,7 +230,6 @@ def check_field(text: str, kind: str, field: str) -> tuple[object, str | None]:
     kinds: a units.KINDS kind ("velocity", "angle", "length", ...) keeps the text as typed (units at the edges);
     "vec3:<kind>" / "range2:<kind>" split on commas; "bare" a number; "int"; "text"; "percent".
     """
-    from reconstruct.units import percent, to_si
     text = text.strip()
     src = "form"
     try:
@@ -334,7 +346,6 @@ BULLET_CATEGORIES = CATEGORIES  # the picker's group order
 
 
 def bullet_rows() -> list[dict]:
-    from reconstruct.projectiles import bullets
     rows = []
     for b in bullets.list_ids():
         try:
@@ -345,7 +356,6 @@ def bullet_rows() -> list[dict]:
 
 
 def bullet_rows_by_id(bullet_id: str) -> dict:
-    from reconstruct.projectiles import bullets
     return bullets.summary_row(bullet_id)
 
 
@@ -384,14 +394,12 @@ def filter_bullets(rows: list[dict], query: str) -> list[dict]:
 # Simulate
 # --------------------------------------------------------------------------------------------------------------
 def solvers() -> tuple[str, ...]:
-    from reconstruct.inputs.shot import SOLVERS
     return tuple(SOLVERS)
 
 
 def simulate_doc(doc: dict, solver: str | None = None, source: str = "TUI simulate form"):
     """Build a Shot from a SHOT document (as the CLI does) and simulate it; returns (shot, trajectory)."""
-    from reconstruct.inputs.shot import shot_from_dict
-    from reconstruct.flight.simulate import simulate
+    from reconstruct.flight.simulate import simulate  # deferred: looked up at call time (tests patch it at its home)
     d = copy.deepcopy(doc)
     if solver:
         d.setdefault("model", {})["solver"] = solver
@@ -404,12 +412,11 @@ def simulate_doc(doc: dict, solver: str | None = None, source: str = "TUI simula
 
 
 def write_trajectories_rrd(path, trajectories: dict, provenance: dict | None = None):
-    from reconstruct.output.recording import write_trajectories
+    from reconstruct.output.recording import write_trajectories  # deferred: looked up at call time (tests patch it at its home)
     write_trajectories(path, trajectories, provenance=provenance)
 
 
 def entity_paths(path) -> set[str]:
-    from reconstruct.output.recording import entity_paths as ep
     return ep(path)
 
 
@@ -417,7 +424,6 @@ def entity_paths(path) -> set[str]:
 # Cases and the inverse solver
 # --------------------------------------------------------------------------------------------------------------
 def parse_case(doc: dict, source: str | None = None, base_dir: Path | None = None):
-    from reconstruct.inputs.scene import case_from_dict
     return case_from_dict(copy.deepcopy(doc), source or "case form", base_dir)
 
 
@@ -462,11 +468,9 @@ class SolveResult:
 def solve_case(doc: dict, *, samples: int, seed: int | None, progress: Callable[[float, str], None] | None = None,
                source: str | None = None, base_dir: Path | None = None, edited: bool = False) -> SolveResult:
     """Run the inverse solver on a case document. ``progress(fraction, stage)`` may raise Cancelled to stop."""
-    import hashlib
     case = parse_case(doc, source, base_dir)
     saved = bool(source and Path(source).is_file() and not edited and _plain(doc) == read_doc(source))
     case.inputs = case_inputs(doc, source if saved else None, base_dir)
-    from reconstruct import inverse
     res = _solve_with_inverse(inverse, case, samples, seed, progress)
     if not saved:
         res.document_sha256 = hashlib.sha256(dumps_toml(doc).encode()).hexdigest()
@@ -578,7 +582,6 @@ def _fmt(v, spec=".1f"):
 
 def case_provenance(result: SolveResult) -> dict:
     """Provenance as `reconstruct solve` writes it (inputs' SHA-256, seed, settings, time)."""
-    from reconstruct.output.report import provenance
     case = result.case
     raw = result.raw
     settings = {"model": "point-mass", "interface": "tui"}
@@ -602,13 +605,11 @@ EDITED_DOC = "(the case as edited in the TUI, not saved)"
 
 def case_report(result: SolveResult, doc_source: str | None = None) -> str:
     """The Markdown report of reconstruct.output.case_report (the same as `reconstruct solve --report`)."""
-    from reconstruct.output.case_report import markdown
     return markdown(result.raw, case_provenance(result))
 
 
 def export_case_rrd(result: SolveResult, path, report_text: str | None = None) -> Path:
     """The recording of reconstruct.output.recording_case (the same as `reconstruct solve --rrd`)."""
-    from reconstruct.output.recording_case import write_case_recording
     prov = case_provenance(result)
     text = report_text if report_text is not None else case_report(result)
     write_case_recording(path, result.raw, text, prov, seed=result.raw.summary["samples"]["seed"])
@@ -616,7 +617,6 @@ def export_case_rrd(result: SolveResult, path, report_text: str | None = None) -
 
 
 def write_text(path, text: str) -> Path:
-    from reconstruct.output.report import atomic_write_text
     atomic_write_text(path, text)
     return Path(path)
 
@@ -625,7 +625,6 @@ def write_text(path, text: str) -> Path:
 # Diagnosis
 # --------------------------------------------------------------------------------------------------------------
 def load_session(path):
-    from reconstruct.inputs.observations import load_session as ls
     return ls(path)
 
 
@@ -648,8 +647,7 @@ def diagnose_session(session, *, effects: list[str] | None = None, accept_all: b
                      progress: Callable[[str], None] | None = None) -> DiagnoseView:
     """reconstruct.diagnosis.diagnose.diagnose on a session, as `reconstruct diagnose` runs it; ``effects`` restricts the
     candidates, ``accept_all`` accepts the best of them whatever its evidence (the user chose it)."""
-    from reconstruct.diagnosis import diagnose as dg
-    from reconstruct.output.report import provenance
+    from reconstruct.diagnosis import diagnose as dg  # deferred: looked up at call time (tests patch it at its home)
     kw = {}
     if accept_all:
         kw.update(threshold=-1e300, max_effects=max(1, len(effects or [])))
@@ -694,18 +692,16 @@ def candidate_rows(result: dict) -> list[tuple]:
 
 def diagnose_report(view: DiagnoseView) -> str:
     """The Markdown report of reconstruct.output.diagnose_report (as `reconstruct diagnose --report`)."""
-    from reconstruct.output.diagnose_report import markdown
+    from reconstruct.output.diagnose_report import markdown  # deferred: name markdown imported differently elsewhere
     return markdown(view.raw)
 
 
 def diagnose_model_file(view: DiagnoseView) -> str:
     """The extended model file of reconstruct.diagnosis.model_file (as `reconstruct diagnose --model-file-out`)."""
-    from reconstruct.diagnosis.model_file import dumps
     return dumps(view.raw)
 
 
 def diagnose_rrd(view: DiagnoseView, path) -> Path:
     """The recording of reconstruct.output.recording_diagnose (as `reconstruct diagnose --rrd`)."""
-    from reconstruct.output.recording_diagnose import write_diagnosis
     write_diagnosis(path, view.raw, diagnose_report(view))
     return Path(path)

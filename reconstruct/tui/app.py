@@ -22,6 +22,7 @@ from reconstruct.tui.screens.dialogs import Confirm, LoadError, OpenFile
 from reconstruct.tui.screens.help import HelpScreen
 from reconstruct.tui.screens.simulate import SimulateScreen, default_shot_doc
 from reconstruct.tui.screens.solve import SolveScreen
+from reconstruct.tui.widgets.fields import Field
 
 SCREENS = ("case", "solve", "simulate", "diagnose")
 
@@ -202,7 +203,6 @@ class ReconstructApp(App):
 
     def action_field_enter(self) -> None:
         """Enter in a form field moves on to the next one (elsewhere Enter keeps its own meaning)."""
-        from reconstruct.tui.widgets.fields import Field
         w = self.focused
         if not isinstance(w, Input) or not any(isinstance(a, Field) for a in w.ancestors):
             raise SkipAction()           # a dialog's input, a table, a button: Enter is theirs

@@ -4,6 +4,7 @@ table that prints groups; shared by validate and the per-seed modules."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from rich.table import Table
 
 
 @dataclass
@@ -35,7 +36,6 @@ class Group:
 
 def print_results(results: list[dict], console) -> None:
     """One table per group; long notes become numbered footnotes so the table fits 80 columns."""
-    from rich.table import Table
     for g in results:
         t = Table(title=f"{g['name']}: {g['title']} — {g['reproduced']}/{g['compared']} reproduced",
                   title_justify="left", pad_edge=False)

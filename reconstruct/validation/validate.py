@@ -17,11 +17,14 @@ from reconstruct.errors import InputError
 from reconstruct.units import FT, GRAIN, INCH, YARD
 from reconstruct.validation.group import Group
 from reconstruct.validation.validation_seed000 import group_seed000
+import os
+import re
+from reconstruct.physics.atmosphere import StationAtmosphere
+from reconstruct.validation.validation_seed003 import compare
 
 
 def _reference_dir() -> Path:
     """The packaged copy of the public reference data (reconstruct/data/reference), or $RECONSTRUCT_REFERENCE."""
-    import os
     env = os.environ.get("RECONSTRUCT_REFERENCE")
     if env:
         return Path(env)
@@ -71,16 +74,14 @@ def read_reference(path: Path) -> str:
 
 
 def _num(text):
-    import re
     return float(re.match(r"[-+0-9.]+", text).group(0))
 
 
 def group_gehtsoft(name: str) -> Group:
-    from reconstruct.physics import drag
-    from reconstruct.physics.atmosphere import StationAtmosphere
-    from reconstruct.projectiles.projectile import Projectile
-    from reconstruct.inputs.shot import Launch, ModelSettings, Shot
-    from reconstruct.flight.simulate import simulate
+    from reconstruct.physics import drag  # deferred: heavy (scipy)
+    from reconstruct.projectiles.projectile import Projectile  # deferred: heavy (scipy)
+    from reconstruct.inputs.shot import Launch, ModelSettings, Shot  # deferred: heavy (scipy)
+    from reconstruct.flight.simulate import simulate  # deferred: heavy (scipy)
 
     path = _reference_dir() / "reference_outputs" / f"gehtsoft_{name}.txt"
     head, rows = _parse_gehtsoft(path)
@@ -142,7 +143,6 @@ def _half_unit(value: float) -> float:
 
 
 def group_seed003() -> Group:
-    from reconstruct.validation.validation_seed003 import compare
     g = Group("seed003", "seed 003 (6-DOF 7.62 mm M852): Table 1 data and the quoted variable-coefficient results",
               ["McCoy's .308 168 gr Sierra International / M852 coefficient set (reconstruct/data/aero_mccoy_308_168.toml)",
                "V0 = 793 m/s, 1:12 in twist, ICAO standard atmosphere, QE 1, 7 and 15 deg, no wind",
@@ -164,7 +164,7 @@ def group_seed003() -> Group:
 
 
 def _seed_groups(which):
-    from reconstruct.validation import validation_seeds
+    from reconstruct.validation import validation_seeds  # deferred: heavy (scipy)
     fn = validation_seeds.seed002_groups if which == "002" else validation_seeds.seed001_groups
     return {g.name: g for g in fn(Group)}
 
@@ -208,7 +208,7 @@ def run_all(only: str | None = None, progress=None, diagnose: bool = True) -> li
     """Every group (or one); a group with rows it cannot reproduce goes to the diagnosis, which names the cause.
 
     Raises InputError for an unknown group and for a missing or damaged reference file (naming the file)."""
-    from reconstruct.validation.validation_seeds import diagnose_group
+    from reconstruct.validation.validation_seeds import diagnose_group  # deferred: heavy (scipy)
     names = check_group(only)
     out = []
     for n in names:

@@ -11,13 +11,13 @@ from __future__ import annotations
 import numpy as np
 
 from reconstruct.validation.group import Group
+from reconstruct.physics.atmosphere import StandardAtmosphere
+from reconstruct.firing.fitting_factors import TABLE4, TABLE5, TABLE6, FACTOR_NAMES, find_theta_unit, seed000_comparison, table6_from_table5
+from reconstruct.projectiles.rocket import seed000_rocket
 
 
 def group_seed000():
-    from reconstruct.physics.atmosphere import StandardAtmosphere
-    from reconstruct.firing.fitting_factors import TABLE4, TABLE5, TABLE6, FACTOR_NAMES, find_theta_unit, seed000_comparison, table6_from_table5
-    from reconstruct.projectiles.rocket import seed000_rocket
-    from reconstruct.flight.solvers.six_dof import Environment, run_rocket_batch
+    from reconstruct.flight.solvers.six_dof import Environment, run_rocket_batch  # deferred: heavy (scipy)
 
     g = Group("seed000", "122 mm cargo rocket: burn-out (Table 4), fitting factors (Tables 5, 6)",
               ["Table 1 mass properties, mean thrust 17 600 N constant over 2.3 s from the launcher exit (Figure 2's "

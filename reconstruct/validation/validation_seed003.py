@@ -10,6 +10,9 @@ no wind. Its Table 1 does not describe the bullet (see TABLE1 notes); we use McC
 from __future__ import annotations
 
 import math
+from reconstruct.physics.atmosphere import StandardAtmosphere
+from reconstruct.physics import aero as aeromod
+from reconstruct.physics.stability import spin_rate
 
 
 V0 = 793.0
@@ -37,10 +40,9 @@ UNITS = {"range_m": "m", "apex_m": "m", "impact_velocity_mps": "m/s", "roll_rate
 
 
 def _shot(qe_deg, aero):
-    from reconstruct.physics import drag
-    from reconstruct.physics.atmosphere import StandardAtmosphere
-    from reconstruct.projectiles.projectile import Projectile
-    from reconstruct.inputs.shot import Launch, ModelSettings, Shot
+    from reconstruct.physics import drag  # deferred: heavy (scipy)
+    from reconstruct.projectiles.projectile import Projectile  # deferred: heavy (scipy)
+    from reconstruct.inputs.shot import Launch, ModelSettings, Shot  # deferred: heavy (scipy)
     proj = Projectile("7.62 mm M852 168 gr (McCoy)", aero.mass or 0.010886, aero.diameter,
                       drag.from_table(*aero.tables["CD0"], label="McCoy CD0", interpolation="linear"),
                       length=aero.length, twist=TWIST, id="mccoy-308-168-sierra-m852")
@@ -49,10 +51,9 @@ def _shot(qe_deg, aero):
 
 def run_case(qe_deg, model="6dof", aero=None, engine="auto") -> dict:
     """Our values for one elevation: range, apex, impact velocity, final spin (rad/s), TOF, max yaw."""
-    from reconstruct.physics import aero as aeromod
-    from reconstruct.flight.simulate import simulate
-    from reconstruct.flight.solvers.mpm import simulate_mpm
-    from reconstruct.flight.solvers.six_dof import simulate_6dof
+    from reconstruct.flight.simulate import simulate  # deferred: heavy (scipy)
+    from reconstruct.flight.solvers.mpm import simulate_mpm  # deferred: heavy (scipy)
+    from reconstruct.flight.solvers.six_dof import simulate_6dof  # deferred: heavy (scipy)
     a = aero or aeromod.mccoy_308_168()
     shot = _shot(qe_deg, a)
     if model == "6dof":
@@ -75,7 +76,6 @@ def run_case(qe_deg, model="6dof", aero=None, engine="auto") -> dict:
 
 
 def compare(elevations=(1, 7, 15), models=("6dof", "point-mass"), engine="auto") -> list[dict]:
-    from reconstruct.physics.stability import spin_rate
     rows = []
     for q, paper, ours, unit, note in TABLE1:
         rows.append({"quantity": f"Table 1: {q}", "paper": paper, "ours": ours, "diff": ours - paper, "unit": unit,

@@ -202,7 +202,7 @@ def seed002_groups(Group):
 def seed001_groups(Group):
     groups = []
     # Table 2: only k = rho S Cd / 2m can be identified; infer it from ONE value (the 45 deg range)
-    from scipy.optimize import brentq
+    from scipy.optimize import brentq  # deferred: heavy (scipy)
     g9 = G0
 
     def run_k(k, v0, qe):

@@ -83,7 +83,7 @@ class FlatFireAnalytic:
 
     def level_range(self) -> float:
         """Downrange distance where the path returns to the muzzle's height."""
-        from scipy.optimize import brentq
+        from scipy.optimize import brentq  # deferred: heavy (scipy)
         if self.tan_phi0 <= 0:
             return 0.0
         hi = 1.0

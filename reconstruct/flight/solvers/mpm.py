@@ -28,6 +28,8 @@ from reconstruct.flight.integrate import integrate
 from reconstruct.flight.shot_path import initial_state, standard_events, to_trajectory
 from reconstruct.flight.trajectory import Trajectory
 from reconstruct.flight.solvers.point_mass import G0, earth_rotation_shot_frame
+from reconstruct.physics.stability import linear_theory, spin_rate
+from reconstruct.physics.wind import ConstantWind
 
 
 def litz_spin_drift(sg: float, tof) -> np.ndarray:
@@ -52,7 +54,6 @@ class ModifiedPointMass:
     drag_curve: object = None        # a DragCurve to use instead of the aero set's CD0 (e.g. a BC)
 
     def __post_init__(self):
-        from reconstruct.physics.wind import ConstantWind
         self.d = self.aero.diameter
         self.S = math.pi * self.d ** 2 / 4
         self.grid, self.vals = self.aero.packed()
@@ -127,7 +128,6 @@ def build(shot, aero=None, **factors) -> ModifiedPointMass:
 def simulate_mpm(shot, aero=None, *, form_factor=1.0, lift_factor=1.0, magnus_factor=1.0, yaw_drag_factor=1.0,
                  drag="aero", spin=None) -> Trajectory:
     """One MPM trajectory for a Shot (integrator settings and output points from its [model])."""
-    from reconstruct.physics.stability import linear_theory, spin_rate
     model = build(shot, aero, form_factor=form_factor, lift_factor=lift_factor, magnus_factor=magnus_factor,
                   yaw_drag_factor=yaw_drag_factor, drag=drag)
     v0 = shot.launch.muzzle_velocity

@@ -46,6 +46,11 @@ from reconstruct.errors import InputError
 from reconstruct.flight.integrate import integrate
 from reconstruct.flight.trajectory import Trajectory, summarize
 from reconstruct.flight.solvers.point_mass import G0, earth_rotation_shot_frame
+from reconstruct.flight.integrate import Event
+from reconstruct.physics.stability import linear_theory
+from reconstruct.projectiles.rocket import rocket_for_projectile
+from reconstruct.physics.wind import ConstantWind, LayeredWind
+from reconstruct.projectiles.rocket import Factors
 
 try:  # numba is optional: without it the numpy engine is used
     from numba import njit
@@ -83,7 +88,6 @@ class Environment:
     @classmethod
     def from_shot_parts(cls, atmosphere, wind=None, gravity=G0, latitude=None, azimuth=0.0,
                         z_span=(-1000.0, 12000.0), dz=2.0):
-        from reconstruct.physics.wind import ConstantWind, LayeredWind
         alt0 = atmosphere.altitude_m
         z = np.arange(alt0 + z_span[0], alt0 + z_span[1] + dz, dz)
         rho, a = atmosphere.density_and_sound_speed(z)
@@ -640,7 +644,6 @@ def run(r: SixDofRun, engine: str = "auto", record: bool = True):
         return st, ev, dense, float(ev_t[2]), ev_y[2].copy(), rhs, (ts[:n] if record else None), (ys[:n] if record else None)
     if engine != "numpy":
         raise ValueError(f"engine {engine!r}: 'auto', 'numba' or 'numpy'")
-    from reconstruct.flight.integrate import Event
     events = [Event("level", lambda t, y, i: y[:, 1], direction=-1),
               Event("apex", lambda t, y, i: y[:, 4], direction=-1),
               Event("ground", lambda t, y, i: y[:, 1] + r.h_ground, terminal=True, direction=-1)]
@@ -715,7 +718,6 @@ def simulate_6dof(shot, aero=None, *, muzzle_yaw=None, muzzle_yaw_rate=None, spi
     # yaw history on the recorded steps (every RK4 step: the fast mode is resolved there)
     at_steps = np.degrees(rhs.alpha_total(ys))
     tf, vf = first_max(ts, at_steps)
-    from reconstruct.physics.stability import linear_theory
     rho0, a0 = r.env.rho, r.env.a
     i0 = int(round((0.0 - r.env.z0) / r.env.dz))
     V0 = float(np.linalg.norm(r.y0[0, 3:6]))
@@ -765,7 +767,6 @@ def simulate_6dof_batch(shot, aero=None, *, muzzle_yaw=(0.0, 0.0), muzzle_yaw_ra
         ST, EV_T, EV_Y = _run_batch(Y0, r.dt, r.t_max, r.x_max, r.h_ground, *_pack(r.aero, r.mass, r.env))
         return {"status": ST, "end_t": EV_T[:, 2], "end": EV_Y[:, 2], "level_t": EV_T[:, 0], "level": EV_Y[:, 0],
                 "apex_t": EV_T[:, 1], "apex": EV_Y[:, 1], "dt": r.dt}
-    from reconstruct.flight.integrate import Event
     rhs = SixDof(r.aero, r.mass, r.env)
     events = [Event("level", lambda t, y, i: y[:, 1], direction=-1),
               Event("apex", lambda t, y, i: y[:, 4], direction=-1),
@@ -796,7 +797,6 @@ class RocketSixDof:
 
     def __init__(self, rocket, env: Environment, boost: bool, factors=None, n: int = 1, wind_offset=None,
                  density_scale=None, sound_scale=None):
-        from reconstruct.projectiles.rocket import Factors
         self.rocket, self.env, self.boost = rocket, env, bool(boost)
         f = factors if factors is not None else Factors()
         self.Fb, self.Fl, self.K = f.arrays(n)
@@ -912,7 +912,6 @@ def run_rocket_batch(rocket, env: Environment, quadrant_elevation, *, factors=No
         raise RuntimeError("rocket boost phase did not reach burn-out")
     if boost_only:
         return {"burnout_t": np.full(N, tb), "burnout": s1.y.copy(), "dt_boost": tb / nb}
-    from reconstruct.flight.integrate import Event
     events = [Event("apex", lambda t, y, i: y[:, 4], direction=-1),
               Event("level", lambda t, y, i: y[:, 1], terminal=(stop == "level"), direction=-1),
               Event("ground", lambda t, y, i: y[:, 1] + h_ground, terminal=True, direction=-1)]
@@ -950,7 +949,6 @@ def simulate_rocket(shot, rocket=None, *, factors=None, fuse_time=None, dt_boost
     Launch velocity = the shot's muzzle_velocity; spin = the rocket's launch spin. Summary: the usual fields
     plus burn-out (t, velocity, x, altitude, drift) and, with ``fuse_time``, the separation point.
     """
-    from reconstruct.projectiles.rocket import rocket_for_projectile
     rk = rocket or rocket_for_projectile(shot.projectile)
     if rk is None:
         raise InputError(shot.source, "bullet", "a rocket from bullets_db (kind = \"rocket\") for the rocket 6-DOF", shot.projectile.id)

@@ -24,6 +24,7 @@ from reconstruct.tui.widgets.nav import NavBar, cycle_tabs
 from reconstruct.tui.widgets.fields import Field
 from reconstruct.tui.widgets.plots import Plot
 from reconstruct.tui.screens.dialogs import PickBullet, ask_output_path
+from reconstruct.output.report import provenance
 
 FORM = [
     # (label, key in the shot doc, kind, optional, placeholder)
@@ -257,7 +258,6 @@ class SimulateScreen(Screen):
             return
 
         def chosen(path: Path) -> None:
-            from reconstruct.output.report import provenance
             shot = next(iter(self.results.values()))[0]
             prov = provenance(list(shot.inputs) + ([str(self.app.shot_path)] if self.app.shot_path else []),
                               settings={"solvers": list(self.results)})

@@ -24,6 +24,7 @@ from reconstruct.tui.widgets.nav import NavBar
 from reconstruct.tui.widgets.fields import Field
 from reconstruct.tui.widgets.plots import Plot
 from reconstruct.tui.screens.dialogs import ask_output_path
+import copy
 
 
 class SolveScreen(Screen):
@@ -120,7 +121,6 @@ class SolveScreen(Screen):
         except InputError as exc:
             self._status(f"⚠ the case is not complete: {exc}", bad=True)
             return
-        import copy
         self.query_one("#progress", ProgressBar).update(total=1.0, progress=0.0)
         self._status(f"solving with {samples} samples… (escape cancels)")
         self.worker = self.run_solve(copy.deepcopy(app.doc), samples, seed, source, base, app.dirty)

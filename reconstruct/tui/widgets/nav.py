@@ -42,7 +42,7 @@ class NavBar(Widget):
 
 def cycle_tabs(screen, selector: str, step: int) -> None:
     """Move a TabbedContent ``step`` tabs on (the ctrl+PageDown / ctrl+PageUp keys of every screen)."""
-    from textual.widgets import TabbedContent
+    from textual.widgets import TabbedContent  # deferred: heavy (textual)
     tc = screen.query_one(selector, TabbedContent)
     ids = [p.id for p in tc.query("TabPane")]
     if not ids:
