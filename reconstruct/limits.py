@@ -235,7 +235,7 @@ def _typed(value, typed):
 def _plain(v):
     """A value as the user would write it: numpy scalars as plain numbers."""
     try:
-        import numpy as np
+        import numpy as np  # deferred: heavy (numpy; limits loads at CLI start)
         if isinstance(v, np.generic):
             return v.item()
     except ImportError:  # pragma: no cover

@@ -187,7 +187,7 @@ def simulate(
             if s.model.solver != "point-mass":
                 raise InputError("command line", "--model-file", "the point-mass solver (an extended model is a point-mass model)",
                                  s.model.solver)
-            from reconstruct.diagnosis.model_file import simulate_with_model
+            from reconstruct.diagnosis.model_file import simulate_with_model  # deferred: heavy (the library and scipy load only for the command that runs)
             tr = simulate_with_model(s, model_file)
             s.inputs = dict(s.inputs, **{str(model_file): "model file"})
         else:
@@ -216,8 +216,8 @@ def simulate(
     result["projectile"] = {"name": s.projectile.name, "id": s.projectile.id, "drag": s.projectile.drag.label,
                             "mass_kg": s.projectile.mass, "diameter_m": s.projectile.diameter}
     if s.projectile.twist:
-        from reconstruct.physics.aero import for_projectile
-        from reconstruct.physics.stability import stability_report
+        from reconstruct.physics.aero import for_projectile  # deferred: heavy (the library and scipy load only for the command that runs)
+        from reconstruct.physics.stability import stability_report  # deferred: heavy (the library and scipy load only for the command that runs)
         try:
             aero = for_projectile(s.projectile)
         except Exception:
@@ -251,7 +251,7 @@ def simulate(
                     w.writerow({k: f"{p[k]:.6f}" for k in cols})
                 outs.write_text("--csv", buf.getvalue())
             if rrd_out is not None:
-                from reconstruct.output.recording import write_trajectories
+                from reconstruct.output.recording import write_trajectories  # deferred: heavy (the library and scipy load only for the command that runs)
                 outs.write_with("--rrd", lambda tmp: write_trajectories(
                     tmp, {s.model.solver.replace("-", "_"): tr}, provenance=result["provenance"], atomic=False),
                                 isolated=True)   # rerun's writer can block on a full disk: a child, time-limited

@@ -13,6 +13,7 @@ from typing import Optional
 import typer
 
 from reconstruct.errors import InputError
+from reconstruct.cli import common as cli_common
 from reconstruct.cli.common import say_warning
 
 
@@ -38,7 +39,7 @@ def run_diagnose(session_file: Path, *, json_out=False, rrd=None, report=None, m
         ses = load_session(session_file)
         eff = [e.strip() for e in effects.split(",")] if effects else None
         if eff:
-            from reconstruct.diagnosis.effects import CATALOGUE
+            from reconstruct.diagnosis.effects import CATALOGUE  # deferred: heavy (the library and scipy load only for the command that runs)
             for e in eff:
                 if e not in CATALOGUE:
                     raise InputError("command line", "--effects", "effect names from " + ", ".join(CATALOGUE), e)
@@ -62,7 +63,7 @@ def run_diagnose(session_file: Path, *, json_out=False, rrd=None, report=None, m
         if model_file_out is not None:
             outs.write_text("--model-file-out", model_dumps(res))
         if rrd is not None:
-            from reconstruct.output.recording_diagnose import write_diagnosis
+            from reconstruct.output.recording_diagnose import write_diagnosis  # deferred: heavy (the library and scipy load only for the command that runs)
             outs.write_with("--rrd", lambda tmp: write_diagnosis(tmp, res, text, atomic=False),
                             isolated=True)   # rerun's writer can block on a full disk: a child, time-limited
         outs.commit()
@@ -90,7 +91,6 @@ def register(app: typer.Typer) -> None:
             res = run_diagnose(session_file, json_out=json_out, rrd=rrd, report=report, model_file_out=model_file_out,
                                effects=effects, threshold=threshold, no_loso=no_loso, command=sys.argv)
         except (InputError, ValueError, KeyError) as exc:
-            from reconstruct.cli import common as cli_common
             cli_common.fail(exc, cli_common.EXIT_INPUT, json_out=json_out)  # with --json also the error object
         for w in res.get("warnings", []):     # the verdict's caveats also reach a reader of stderr
             say_warning(w)

@@ -38,7 +38,7 @@ def firing_table(
         shot, spec = ftmod.load_input(shot_file)
         ext_notes = []
         if model_file is not None:
-            from reconstruct.diagnosis.model_file import apply_to_shot, read_model_file
+            from reconstruct.diagnosis.model_file import apply_to_shot, read_model_file  # deferred: heavy (the library and scipy load only for the command that runs)
             shot, ext_notes = apply_to_shot(shot, read_model_file(model_file))
             shot.inputs = dict(shot.inputs, **{str(model_file): "model file"})
         # inputs are loaded: the output is checked now, before any work
@@ -48,7 +48,7 @@ def firing_table(
         outs.add("--csv", csv_out, text=True)
         n = spec.elevations.size
         if n >= 8 and err.is_terminal:
-            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn  # deferred: rich's progress/markup load only when printing
             with Progress(TextColumn("firing table"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
                           TimeElapsedColumn(), console=err, transient=True) as bar:
                 task = bar.add_task("ft", total=1.0)

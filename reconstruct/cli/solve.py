@@ -69,11 +69,11 @@ def run_solve(case_file: Path, *, samples=None, seed=None, model="point-mass", r
             if len(getattr(case, "bullets", None) or []) > 1:
                 raise InputError("command line", "--model-file", "a case with a single bullet (this case lists "
                                  f"{len(case.bullets)} possible bullets)", str(model_file))
-            from reconstruct.diagnosis.model_file import apply_to_case, read_model_file
+            from reconstruct.diagnosis.model_file import apply_to_case, read_model_file  # deferred: heavy (the library and scipy load only for the command that runs)
             case, ext_notes = apply_to_case(case, read_model_file(model_file))
             case.inputs = list(case.inputs) + [str(model_file)]
         if model != "point-mass":
-            from reconstruct.inverse import refinement_inputs
+            from reconstruct.inverse import refinement_inputs  # deferred: heavy (the library and scipy load only for the command that runs)
             refinement_inputs(case, model)
         # the outputs are checked once the inputs are known, before any work
         outs.add_inputs({str(case_file): "case file", **({str(model_file): "model file"} if model_file else {})})
@@ -87,7 +87,7 @@ def run_solve(case_file: Path, *, samples=None, seed=None, model="point-mass", r
         outs.add("--samples-out", samples_out, text=True)
     except InputError as exc:
         outs.abort()
-        from rich.markup import escape
+        from rich.markup import escape  # deferred: rich's progress/markup load only when printing
         err.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False)  # [solver] printed literally
         if json_out:
             cli_common.print_json_error(exc)
@@ -123,13 +123,13 @@ def run_solve(case_file: Path, *, samples=None, seed=None, model="point-mass", r
             if "--samples-out" in outs:
                 outs.write_text("--samples-out", samples_csv(res))
             if "--rrd" in outs:
-                from reconstruct.output.recording_case import write_case_recording
+                from reconstruct.output.recording_case import write_case_recording  # deferred: heavy (the library and scipy load only for the command that runs)
                 outs.write_with("--rrd", lambda tmp: write_case_recording(tmp, res, md, prov, seed=res.summary["samples"]["seed"],
                                                                           atomic=False),
                                 isolated=True)   # rerun's writer can block on a full disk: a child, time-limited
             outs.commit()
         except InputError as exc:
-            from rich.markup import escape
+            from rich.markup import escape  # deferred: rich's progress/markup load only when printing
             err.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False)
             if json_out:
                 cli_common.print_json_error(exc)

@@ -41,6 +41,12 @@ from reconstruct.physics.wind import ConstantWind as CW
 from reconstruct.projectiles.bullets import projectile_from_table
 from reconstruct.physics.atmosphere import StandardAtmosphere
 from reconstruct.flight.integrate import Event
+from reconstruct.physics import aero
+from reconstruct.physics.drag import from_table
+from reconstruct.physics.drag import GRID_STEP, DragCurve
+from dataclasses import replace as _replace
+from reconstruct.physics import aero as _aero
+from reconstruct.flight.solvers.mpm import ModifiedPointMass
 
 GRAM = 1e-3
 SPIN_DECAY_S = 30.0   # e-folding time of the spin in the spin-drift law (small arms: 20-40 s)
@@ -56,7 +62,6 @@ def lift_moment_ratio(mach) -> np.ndarray:
     """
     global _RATIO
     if _RATIO is None:
-        from reconstruct.physics import aero
         a = aero.mccoy_308_168()
         m = np.linspace(0.3, 4.0, 371)
         _RATIO = (m, a.coeff("CL_alpha", m) / a.coeff("CM_alpha0", m))
@@ -782,7 +787,6 @@ def hidden_effect_case(effect: str | None, rng: np.random.Generator, *, scenario
         sig_pos = 0.3
     use_cd_table = "mass_unit_slip" in hidden
     if use_cd_table:
-        from reconstruct.physics.drag import from_table
         proj = proj.with_drag(from_table(np.array(_CD_308)[:, 0], np.array(_CD_308)[:, 1]))
     alt = float(rng.uniform(0, 600))
     T = 288.15 + rng.uniform(-10, 15)
@@ -811,7 +815,6 @@ def hidden_effect_case(effect: str | None, rng: np.random.Generator, *, scenario
             truth["values"][e] = {"fraction": f}
         elif e == "drag_mach_shape":
             c1 = _draw(rng, lo, hi)
-            from reconstruct.physics.drag import GRID_STEP, DragCurve
             m = np.arange(drag_true.grid_cd.size) * GRID_STEP
             mref = 2.0
             drag_true = DragCurve(drag_true.grid_cd * np.clip(1 + c1 * (m - mref), 0.3, 3.0), "truth shape")
@@ -881,9 +884,6 @@ def hidden_effect_case(effect: str | None, rng: np.random.Generator, *, scenario
         # .308 168 gr coefficient set scaled to this bullet (nondimensional coefficients, Ix = 0.108 m d^2 as for
         # the 168 gr), the bullet's own drag curve, and the drawn magnitude as STANAG's lift factor. The law takes
         # its Mach shape from the same set, so this tests its other approximations (spin decay, V^-1 scaling).
-        from dataclasses import replace as _replace
-        from reconstruct.physics import aero as _aero
-        from reconstruct.flight.solvers.mpm import ModifiedPointMass
         a168 = _aero.mccoy_308_168()
         m, d = proj.mass, proj.diameter
         ix = 0.108 * m * d * d

@@ -45,6 +45,7 @@ from reconstruct.flight.integrate import integrate
 from reconstruct.flight.shot_path import standard_events, to_trajectory
 from reconstruct.inputs.shot import Launch, Shot
 from reconstruct.physics.wind import ConstantWind
+from reconstruct.limits import number
 
 KIND_OF_UNIT = {"m/s": "velocity", "s": "time", "rad": "angle", "m": "length"}
 SIMULATION_SIDE = {"drag_scale", "drag_mach_shape", "muzzle_velocity_offset", "air_density", "range_wind",
@@ -204,7 +205,6 @@ def read_model_file(path) -> ModelExtension:
                                  f"the {name} fit)".replace("  ", " "), v)
         extra = {}
         if "mach_ref" in e:
-            from reconstruct.limits import number
             extra["mach_ref"] = number(e["mach_ref"], source=src, field=f + ".mach_ref", what="a Mach number")
             if not 0 < extra["mach_ref"] <= 10:
                 raise InputError(src, f + ".mach_ref", "a Mach number between 0 and 10", e["mach_ref"])

@@ -233,7 +233,7 @@ def compute(shot, spec: FiringTableSpec, progress=None) -> dict:
     notes = [spec.note] if spec.note else []
     f = spec.factors.at(qe) if spec.factors is not None else Factors(np.ones(N), np.ones(N), np.ones(N))
     if rk is not None:
-        from reconstruct.flight.solvers.six_dof import rocket_environment, run_rocket_batch
+        from reconstruct.flight.solvers.six_dof import rocket_environment, run_rocket_batch  # deferred: heavy (scipy)
         solver = "rocket-6dof"
         res = run_rocket_batch(rk, rocket_environment(shot), qe, factors=f, launch_velocity=mv + dv,
                                wind_offset=wind, density_scale=dens, sound_scale=snd, stop="level",

@@ -15,6 +15,9 @@ from reconstruct.flight.shot_path import (account_for_requests, end_depth, groun
 from reconstruct.flight.trajectory import Trajectory, summarize
 from reconstruct.flight.solvers import point_mass_fast as fast
 from reconstruct.physics.wind import ConstantWind
+from reconstruct.flight.solvers.mpm import simulate_mpm
+from reconstruct.flight.solvers.six_dof import simulate_6dof
+from reconstruct.flight.solvers.six_dof import simulate_rocket
 
 
 def build_model(shot: Shot, **kw):
@@ -33,15 +36,12 @@ def simulate(shot: Shot) -> Trajectory:
     """One trajectory with output points as the shot's [model] asks."""
     solver = shot.model.solver
     if solver == "mpm":
-        from reconstruct.flight.solvers.mpm import simulate_mpm
         return account_for_requests(shot, simulate_mpm(shot))
     if solver == "6dof":
-        from reconstruct.flight.solvers.six_dof import simulate_6dof
         # the 6-DOF engine ends at its own ground plane: put it where end_depth says
         deep = replace(shot, launch=replace(shot.launch, muzzle_height=end_depth(shot)))
         return account_for_requests(shot, simulate_6dof(deep))
     if solver == "rocket-6dof":
-        from reconstruct.flight.solvers.six_dof import simulate_rocket
         tr = simulate_rocket(shot)
         if shot.model.ranges or shot.model.step_range or shot.model.step_time or shot.model.max_range is not None:
             tr.notes.append("the rocket 6-DOF gives its integration steps to the ground: [model] ranges, step and "
@@ -229,7 +229,7 @@ def _simulate_flat_fire_analytic(shot: Shot) -> Trajectory:
         while not below(hi) and hi < 1e9:
             lo, hi = hi, 2.0 * hi
         if below(hi):
-            from scipy.optimize import brentq
+            from scipy.optimize import brentq  # deferred: heavy (scipy)
             x_end = min(x_end, brentq(lambda x: float(ff.at(x)[1]) + h, lo, hi, xtol=1e-9))
     m = shot.model
     if m.ranges:
@@ -251,7 +251,7 @@ def _simulate_flat_fire_analytic(shot: Shot) -> Trajectory:
         level = (float(tl[0]), np.concatenate([pl[0], vl[0]]))
     summary = summarize(level, None, float(te[0]), end)
     if qe > 0:  # apex where tan(phi) = 0
-        from scipy.optimize import brentq
+        from scipy.optimize import brentq  # deferred: heavy (scipy)
         xa = brentq(lambda x: float(ff.at(x)[4]), 0.0, L)
         ta, ya, *_ = ff.at(xa)
         summary.update(apex_m=float(ya), apex_x_m=float(xa), apex_t_s=float(ta))

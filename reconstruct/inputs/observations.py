@@ -493,7 +493,7 @@ def _session_from_dict(doc: dict, source: str | None = None, base_dir: Path | No
                              f"shots[{j}])", "no rows for it")
     cands = None
     if "candidate_effects" in doc:
-        from reconstruct.diagnosis.effects import CATALOGUE
+        from reconstruct.diagnosis.effects import CATALOGUE  # deferred: reconstruct.diagnosis.effects imports this module
         cands = doc["candidate_effects"]
         if not isinstance(cands, list) or not cands:
             raise InputError(source, "candidate_effects", "a list of effect names", cands)

@@ -36,6 +36,7 @@ from reconstruct.units import to_si
 import csv
 from reconstruct.projectiles import bullets as bdb
 from reconstruct.inputs.shot import referenced_files
+from reconstruct.projectiles import bullets
 
 CASE_KEYS = {"case", "bullet", "bullet_weights", "projectile", "launch", "evidence", "constraints", "atmosphere", "wind", "solver"}
 CASE_TABLE_KEYS = {"id", "title", "description", "story"}
@@ -787,7 +788,6 @@ def load_case(path) -> Case:
     bid = doc.get("bullet") or (doc.get("projectile") or {}).get("bullet") if isinstance(doc.get("projectile", {}), dict) else None
     for b in (bid if isinstance(bid, list) else [bid]):
         if isinstance(b, str):
-            from reconstruct.projectiles import bullets
             try:
                 case.inputs.append(str(bullets._db_files()[bullets.resolve_id(b)]))
             except KeyError:

@@ -15,6 +15,7 @@ from reconstruct.projectiles.projectile import Projectile
 from reconstruct.units import to_si
 from reconstruct.physics.wind import ConstantWind, LayeredWind, Wind
 from reconstruct.physics.atmosphere import StandardAtmosphere, atmosphere_from_table
+from reconstruct.physics.wind import from_profile
 
 SOLVERS = ("point-mass", "point-mass-2d", "flat-fire", "flat-fire-analytic", "mpm", "6dof", "rocket-6dof")
 METHODS = ("auto", "rk4", "dopri5")
@@ -244,7 +245,6 @@ def wind_for(doc: dict, atmos, launch: Launch, source) -> Wind:
     if "wind" in doc:
         return parse_wind(doc["wind"], source)
     if getattr(atmos, "has_wind", False):
-        from reconstruct.physics.wind import from_profile
         return from_profile(atmos.wind_height_m, atmos.wind_speed_mps, atmos.wind_from_deg, launch.azimuth, atmos.altitude_m)
     return ConstantWind()
 

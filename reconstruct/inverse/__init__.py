@@ -67,6 +67,7 @@ from reconstruct.flight.solvers import six_dof
 from reconstruct.flight.solvers.mpm import ModifiedPointMass
 from reconstruct.flight.solvers.six_dof import SixDof
 from reconstruct.inputs.scene import direction_from_angles
+from reconstruct.flight.solvers.six_dof import auto_dt
 
 LEVELS = (0.5, 0.95)
 DEFAULT_SAMPLES = 20000
@@ -1319,7 +1320,6 @@ def refine(res: SolveResult, model: str = "mpm", *, candidates: int | None = Non
         else:
             dtb = float(min(res.numerics.get("dt_s") or 0.002, max(float(np.median(tof0[m])) / 200.0, 1e-5)))
             if model == "6dof":
-                from reconstruct.flight.solvers.six_dof import auto_dt
                 dtb = min(dtb, auto_dt(aset, proj.mass, float(mv[m].max()), 2 * math.pi * float(mv[m].max()) / twist))
         dts.append(dtb)
         args = (proj, aset, twist, case.atmosphere, case.latitude)

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from reconstruct.output.outputs import WriteFailed, temporary_beside
+import json
 
 os.environ.setdefault("RERUN_TELEMETRY_ENABLED", "false")
 # rerun's own log lines ("encoder couldn't be finished: Failed to write") would reach the user's terminal beside our
@@ -137,7 +138,6 @@ def write_trajectories(path, trajectories: dict, report_text: str | None = None,
         if report_text:
             rec.log("report", rr.TextDocument(report_text, media_type=rr.MediaType.MARKDOWN), static=True)
         if provenance:
-            import json
             rec.log("provenance", rr.TextDocument(json.dumps(provenance, indent=2)), static=True)
 
 

@@ -32,6 +32,7 @@ import numpy as np
 from reconstruct.constants import G0
 from reconstruct.errors import InputError
 from reconstruct import units as _units
+from reconstruct import limits
 
 __all__ = [
     "AtmosphereState", "us1976", "geometric_to_geopotential", "geopotential_to_geometric",
@@ -748,7 +749,6 @@ def _positive(value, kind: str, key: str, source, what: str, limit: str | None =
     if not (x > 0.0):
         raise InputError(source, _field(key), f"a positive {what}", value)
     if limit:
-        from reconstruct import limits
         limits.check(limit, x, source=source, field=_field(key), typed=value)
     return x
 
@@ -789,7 +789,6 @@ def read_profile_csv(path: str | Path, *, altitude_m: float | None = None, sourc
             if not math.isfinite(x):
                 raise InputError(src, f"{name} (line {n})", "a finite number", cell)
             if name in _PROFILE_LIMITS:   # what the air model can stand for (aloft: no station plausibility)
-                from reconstruct import limits
                 limits.check(_PROFILE_LIMITS[name], x, source=src, field=f"{name} (line {n})", typed=cell,
                              possible_only=True)
             cols[name].append(x)
@@ -854,7 +853,6 @@ def atmosphere_from_table(table: dict | None, source: str | None) -> Atmosphere:
             raise InputError(source, _field("altitude"),
                              f"an altitude between {ALTITUDE_MIN_M:.0f} m and {ALTITUDE_MAX_M:.0f} m ASL",
                              table["altitude"])
-        from reconstruct import limits
         limits.check("altitude", altitude, source=source, field=_field("altitude"), typed=table["altitude"])
 
     if model == "constant":

@@ -29,6 +29,8 @@ from reconstruct import limits
 from reconstruct.errors import InputError
 from reconstruct.projectiles.projectile import Projectile
 from reconstruct.units import to_si, bare
+from reconstruct.physics.aero import from_table
+from reconstruct.projectiles.rocket import rocket_from_entry
 
 ENV_VAR = "RECONSTRUCT_BULLETS_DB"
 SHIPPED_PACKAGE = "reconstruct._bullets_db"
@@ -519,10 +521,8 @@ def check_entry(path: Path) -> dict:
     src = str(path)
     projectile_from_table(data, source=src, base_dir=path.parent, db_entry=True)
     if "aero" in data and data.get("kind") != "rocket":
-        from reconstruct.physics.aero import from_table
         from_table(data["aero"], src)
     if data.get("kind") == "rocket" or "motor" in data:
-        from reconstruct.projectiles.rocket import rocket_from_entry
         rocket_from_entry(data, src)
     return data
 

@@ -38,6 +38,8 @@ from reconstruct.output.recording_case import write_case_recording
 from reconstruct.inputs.observations import load_session as ls
 from reconstruct.diagnosis.model_file import dumps
 from reconstruct.output.recording_diagnose import write_diagnosis
+from reconstruct.inputs.scene import load_case
+from reconstruct.inputs.shot import load_shot
 
 # --------------------------------------------------------------------------------------------------------------
 # Files: what kind of TOML is this, reading, writing
@@ -60,12 +62,10 @@ def load_file(path) -> tuple[str, dict]:
     doc = read_doc(path)
     kind = doc_kind(doc)
     if kind == "case":
-        from reconstruct.inputs.scene import load_case
         load_case(path)
     elif kind == "session":
         load_session(path)
     else:
-        from reconstruct.inputs.shot import load_shot
         load_shot(path)
     return kind, doc
 
@@ -84,7 +84,6 @@ def case_inputs(doc: dict, source, base_dir: Path | None = None) -> list[str]:
     the case file (when ``source`` is the saved file), the bullet database files, a terrain grid, an atmosphere
     profile. The edited-document hash is added by case_provenance."""
     if source and Path(source).is_file() and _plain(doc) == read_doc(source):
-        from reconstruct.inputs.scene import load_case
         return list(load_case(source).inputs)
     # an edited (or never saved) document: what load_case would add to the case file, from the document itself
     case = parse_case(doc, source, base_dir)
@@ -246,7 +245,6 @@ def check_field(text: str, kind: str, field: str) -> tuple[object, str | None]:
             except ValueError:
                 raise InputError(src, field, "a bare number", text) from None
         if kind == "bullet":
-            from reconstruct.projectiles import bullets
             try:
                 return bullets.resolve_id(text), None
             except KeyError:

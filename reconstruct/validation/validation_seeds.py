@@ -22,6 +22,7 @@ from reconstruct.inputs.shot import Launch, ModelSettings, Shot
 from reconstruct.flight.simulate import simulate
 from reconstruct.units import FT, GRAIN, INCH, LB, YARD
 from reconstruct.physics.wind import ConstantWind
+from reconstruct.diagnosis.diagnose import diagnose_table
 
 # ---- seed 002 -------------------------------------------------------------------------------------------------
 RHO_002 = 0.0765 * LB / FT**3       # the density the paper's script used (ICAO 1.225 rounded in lb/ft^3)
@@ -345,7 +346,6 @@ NOT_DIAGNOSABLE = {
 def diagnose_group(name: str) -> dict | None:
     """Run the diagnosis on a table validate cannot reproduce; None if the group has no diagnosis."""
     if name in DIAGNOSABLE:
-        from reconstruct.diagnosis.diagnose import diagnose_table
         doc, rows, source = DIAGNOSABLE[name]()
         res = diagnose_table(rows, session=doc, source=source)
         return {"source": source, "selected": res["selected"], "conclusion": res["conclusion"]}

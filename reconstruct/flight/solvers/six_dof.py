@@ -51,6 +51,7 @@ from reconstruct.physics.stability import linear_theory
 from reconstruct.projectiles.rocket import rocket_for_projectile
 from reconstruct.physics.wind import ConstantWind, LayeredWind
 from reconstruct.projectiles.rocket import Factors
+from reconstruct.physics.stability import spin_rate
 
 try:  # numba is optional: without it the numpy engine is used
     from numba import njit
@@ -588,7 +589,6 @@ def prepare(shot, aero=None, *, muzzle_yaw=None, muzzle_yaw_rate=None, spin=None
     if spin is None:
         if not proj.twist:
             raise InputError(shot.source, "projectile.twist", "a twist (6-DOF needs the spin)", None)
-        from reconstruct.physics.stability import spin_rate
         spin = spin_rate(v0, proj.twist)
     yaw = muzzle_yaw if muzzle_yaw is not None else _launch_attr(shot, "muzzle_yaw", (0.0, 0.0))
     rate = muzzle_yaw_rate if muzzle_yaw_rate is not None else _launch_attr(shot, "muzzle_yaw_rate", (0.0, 0.0))
