@@ -415,6 +415,3 @@ def main(argv: list[str] | None = None) -> int:
 def run() -> None:  # pragma: no cover - the console script
     sys.exit(main())
 
-
-if __name__ == "__main__":  # pragma: no cover
-    run()
