@@ -659,3 +659,19 @@ def test_the_cli_passes_the_tui_exit_code_on(monkeypatch):
     assert main(["tui", str(CASE)]) == 70
     monkeypatch.setattr(tui_app, "run", lambda path: 0)
     assert main(["tui", str(CASE)]) == 0
+
+
+def test_table_names_in_a_load_error_are_printed_literally(tmp_path):
+    """A message naming [case] must show "[case]", not swallow it as Rich markup (the dialog and the status line)."""
+    p = tmp_path / "only-evidence.toml"
+    p.write_text("[[evidence]]\n")
+
+    async def go():
+        app = ReconstructApp(p)
+        async with app.run_test(size=(160, 40)) as pilot:
+            await pilot.pause()
+            assert isinstance(app.screen, LoadError)
+            assert "[case]" in str(app.screen.query_one("#load-error-message", Static).render())
+            return status(app)   # the Case screen under the dialog says what was not opened
+    text = run(go())
+    assert "[case] table" in text and "a  table" not in text

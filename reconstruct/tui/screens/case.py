@@ -10,6 +10,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+from rich.text import Text
 from textual import on
 from textual.app import ComposeResult
 from textual.binding import Binding
@@ -356,7 +357,7 @@ class CaseScreen(Screen):
         if app.failed_open is not None and app.failed_open[2] == "case":
             # never a default "complete" case in place of the file that was asked for
             path, msg, _ = app.failed_open
-            status.update(f"⚠ {path} was not opened: {msg} (ctrl+o opens another, ctrl+n starts a new case)")
+            status.update(Text(f"⚠ {path} was not opened: {msg} (ctrl+o opens another, ctrl+n starts a new case)"))  # literal: [case]
             status.set_class(True, "-bad")
             return False
         bad = [f for f in self.query(Field) if f.error]
@@ -523,7 +524,7 @@ class CaseScreen(Screen):
             try:
                 adapters.save_doc(app.doc, path, header=f"Case {app.doc['case']['id']}: written by reconstruct tui")
             except (OSError, ValueError, TypeError) as exc:
-                app.notify(str(exc), severity="error", title="Not saved")
+                app.notify(str(exc), severity="error", title="Not saved", markup=False)
                 return
             app.doc_path = Path(path)
             app.dirty = False

@@ -202,7 +202,7 @@ class DiagnoseScreen(Screen):
             try:
                 adapters.write_text(path, make(self.view))
             except OSError as exc:
-                self.app.notify(str(exc), severity="error")
+                self.app.notify(str(exc), severity="error", markup=False)
                 return
             self.app.notify(f"wrote {path}", title=title)
         ask_output_path(self.app, title, default, "Write", chosen)
@@ -216,7 +216,7 @@ class DiagnoseScreen(Screen):
             try:
                 adapters.diagnose_rrd(self.view, path)
             except (OSError, ValueError) as exc:
-                self.app.notify(str(exc), severity="error")
+                self.app.notify(str(exc), severity="error", markup=False)
                 return
             self.app.last_export = Path(path)
             self.app.notify(f"wrote {path}", title="Recording")

@@ -179,7 +179,7 @@ class BulletTable(Vertical):
             self.rows = adapters.bullet_rows()
         except InputError as exc:        # a broken bullet database: say so, the rest of the app goes on
             self.rows = []
-            self.app.notify(str(exc), severity="error", title="Bullet database", timeout=12)
+            self.app.notify(str(exc), severity="error", title="Bullet database", timeout=12, markup=False)
         t = self.query_one(DataTable)
         t.add_columns("id", "calibre", "gr", "BC")
         self._fill(self.rows)

@@ -10,6 +10,7 @@ import copy
 from pathlib import Path
 
 import numpy as np
+from rich.text import Text
 from textual import work
 from textual.app import ComposeResult
 from textual.binding import Binding
@@ -163,7 +164,7 @@ class SimulateScreen(Screen):
     def action_run(self) -> None:
         failed = self.app.failed_open
         if failed is not None and failed[2] == "simulate":
-            self._status(f"⚠ {failed[0]} was not opened: {failed[1]}", True)
+            self._status(Text(f"⚠ {failed[0]} was not opened: {failed[1]}"), True)  # literal: [case], [model]
             return
         try:
             doc = self.shot_doc()
@@ -264,7 +265,7 @@ class SimulateScreen(Screen):
             try:
                 adapters.write_trajectories_rrd(path, {n.replace("-", "_"): v[1] for n, v in self.results.items()}, prov)
             except (OSError, ValueError) as exc:
-                self.app.notify(str(exc), severity="error")
+                self.app.notify(str(exc), severity="error", markup=False)
                 return
             self.app.last_export = Path(path)
             self.app.notify(f"wrote {path}", title="Recording")

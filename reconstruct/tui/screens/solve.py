@@ -251,7 +251,7 @@ class SolveScreen(Screen):
                 text = adapters.case_report(self.result, str(self.app.doc_path) if self.app.doc_path else None)
                 adapters.export_case_rrd(self.result, path, text)
             except (OSError, ValueError) as exc:
-                self.app.notify(str(exc), severity="error", title="Not exported")
+                self.app.notify(str(exc), severity="error", title="Not exported", markup=False)
                 return
             self.app.last_export = Path(path)
             self.app.notify(f"wrote {path}", title="Recording")
@@ -266,7 +266,7 @@ class SolveScreen(Screen):
                 adapters.write_text(path, adapters.case_report(self.result, str(self.app.doc_path)
                                                                if self.app.doc_path else None))
             except OSError as exc:
-                self.app.notify(str(exc), severity="error", title="Not written")
+                self.app.notify(str(exc), severity="error", title="Not written", markup=False)
                 return
             self.app.notify(f"wrote {path}", title="Report")
         ask_output_path(self.app, "Write the report (Markdown) to", self._default("-report.md"), "Write", chosen)
