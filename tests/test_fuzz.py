@@ -129,7 +129,8 @@ def mutated(draw, base: dict, max_mutations: int = 3):
 
 @st.composite
 def perturbed(draw, base: dict):
-    """A valid-looking document: every "<number> <unit>" leaf scaled by a factor between 0.8 and 1.25."""
+    """A valid-looking document: "<number> <unit>" leaves scaled by a factor between 0.8 and 1.25 (azimuths, beyond
+    90 deg, moved by up to half a degree instead)."""
     doc = copy.deepcopy(base)
     for path, value in _leaves(doc):
         if isinstance(value, str):
@@ -138,7 +139,11 @@ def perturbed(draw, base: dict):
                 number = float(head)
             except ValueError:
                 continue
-            if unit and number != 0 and draw(st.booleans()):
+            if not unit or number == 0 or not draw(st.booleans()):
+                continue
+            if unit == "deg" and abs(number) > 90:   # an azimuth is moved, not scaled: 357.5 deg x 1.25 is no azimuth
+                _set(doc, path, f"{number + draw(st.floats(-0.5, 0.5)):.6g} {unit}")
+            else:
                 _set(doc, path, f"{number * draw(st.floats(0.8, 1.25)):.6g} {unit}")
     return doc
 
