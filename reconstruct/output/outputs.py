@@ -147,6 +147,15 @@ def _umask() -> int:
     return mask
 
 
+def replacement_mode(path) -> int:
+    """The permission bits a file written to ``path`` should get: those of the file it replaces (0640 stays 0640),
+    else what a plain open() would give under the umask (mkstemp alone would leave 0600)."""
+    try:
+        return stat.S_IMODE(os.stat(path).st_mode)
+    except FileNotFoundError:
+        return 0o666 & ~_umask()
+
+
 @contextmanager
 def _signals_held():
     """Hold SIGINT/SIGTERM while renaming or cleaning up, so an interrupt cannot split the set; they are delivered
@@ -314,11 +323,12 @@ class OutputSet:
         suffix = Path(name).suffix
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{name}.", suffix=f".tmp{suffix}")
         out.tmp = tmp
+        out.mode = replacement_mode(out.target)
         try:
             st = os.stat(out.target)
-            out.mode, out.owner = stat.S_IMODE(st.st_mode), (st.st_uid, st.st_gid)
+            out.owner = (st.st_uid, st.st_gid)
         except FileNotFoundError:
-            out.mode = 0o666 & ~_umask()
+            pass
         os.close(fd)
         return tmp
 

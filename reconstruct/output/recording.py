@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from reconstruct.output.outputs import WriteFailed, temporary_beside
+from reconstruct.output.outputs import WriteFailed, replacement_mode, temporary_beside
 import json
 
 os.environ.setdefault("RERUN_TELEMETRY_ENABLED", "false")
@@ -99,13 +99,7 @@ def atomic_recording(path):
     try:
         with recording_into(tmp) as pair:
             yield pair
-        try:
-            mode = os.stat(final).st_mode & 0o7777
-        except FileNotFoundError:
-            mask = os.umask(0)
-            os.umask(mask)
-            mode = 0o666 & ~mask
-        os.chmod(tmp, mode)
+        os.chmod(tmp, replacement_mode(final))
         os.replace(tmp, os.path.realpath(final))
     except BaseException:
         try:

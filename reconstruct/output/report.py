@@ -13,6 +13,7 @@ import tempfile
 from pathlib import Path
 
 from reconstruct import __version__
+from reconstruct.output.outputs import replacement_mode
 
 
 def sha256_file(path) -> str:
@@ -65,12 +66,6 @@ def dumps(obj) -> str:
     return json.dumps(_clean(obj), indent=2, allow_nan=False)
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
 def atomic_write_text(path, text: str) -> None:
     """Write a whole file or nothing: a temp file in the same folder, then rename (single-file exports such as
     the TUI's; a command's outputs go through reconstruct.output.outputs.OutputSet).
@@ -80,11 +75,7 @@ def atomic_write_text(path, text: str) -> None:
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.", suffix=".tmp")
     try:
-        try:
-            mode = os.stat(path).st_mode & 0o7777
-        except FileNotFoundError:
-            mode = 0o666 & ~_umask()
-        os.fchmod(fd, mode)
+        os.fchmod(fd, replacement_mode(path))
         with os.fdopen(fd, "w", newline="") as fh:
             fh.write(text)
         os.replace(tmp, path)
