@@ -458,23 +458,16 @@ def check_shot_numerics(shot, *, names: dict | None = None, warnings: list | Non
         check_step_count(steps=flight.time_s / m.max_step, source=_src(f, file_src), field=f, typed=typed,
                          sensible="a largest step that keeps the run within memory and a minute",
                          per_step_s=SECONDS_PER_STEP["python"])
-    if m.step_range and "step" in names:
+    # an output step in metres or in seconds: the same two checks against the flight's range or duration
+    for step, span, span_fmt, unit in ((m.step_range, flight.range_m, ".4g", "m"), (m.step_time, flight.time_s, ".3g", "s")):
+        if not (step and "step" in names):
+            continue
         f, typed = names["step"]
-        rows = flight.range_m / m.step_range + 1
-        check_output_rows(rows, source=_src(f, file_src), field=f, typed=typed, warnings=warnings,
+        check_output_rows(span / step + 1, source=_src(f, file_src), field=f, typed=typed, warnings=warnings,
                           sensible=f"an output step giving at most {LIMITS['output_rows'].possible[1]:g} rows over "
-                                   f"the estimated {flight.range_m:.4g} m of the flight")
-        if m.step_range > 2 * flight.range_m:
-            warn(f"{_src(f, file_src)}: field '{f}': {typed} is longer than the whole flight (~{flight.range_m:.3g} m): "
-                 "only the start and the end are output", warnings)
-    if m.step_time and "step" in names:
-        f, typed = names["step"]
-        rows = flight.time_s / m.step_time + 1
-        check_output_rows(rows, source=_src(f, file_src), field=f, typed=typed, warnings=warnings,
-                          sensible=f"an output step giving at most {LIMITS['output_rows'].possible[1]:g} rows over "
-                                   f"the estimated {flight.time_s:.3g} s of the flight")
-        if m.step_time > 2 * flight.time_s:
-            warn(f"{_src(f, file_src)}: field '{f}': {typed} is longer than the whole flight (~{flight.time_s:.3g} s): "
+                                   f"the estimated {span:{span_fmt}} {unit} of the flight")
+        if step > 2 * span:
+            warn(f"{_src(f, file_src)}: field '{f}': {typed} is longer than the whole flight (~{span:.3g} {unit}): "
                  "only the start and the end are output", warnings)
     if uses_dt and "dt" not in names and not m.step_range and not m.step_time and not m.ranges:
         # every integrator step becomes an output row
