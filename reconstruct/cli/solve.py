@@ -16,6 +16,7 @@ import numpy as np
 import typer
 from rich.console import Console
 from rich.table import Table
+from rich.markup import escape
 
 from reconstruct.errors import InputError
 from reconstruct.cli import common as cli_common
@@ -161,12 +162,17 @@ def _print(out: Console, res):
                              ("QE (deg)", "quadrant_elevation_deg", ".2f"), ("azimuth of fire (deg)", "azimuth_deg", ".2f"),
                              ("time of flight (s)", "time_of_flight_s", ".3f"), ("impact speed (m/s)", "impact_speed_mps", ".0f")):
         i = iv[key]
-        t.add_row(label, format(i["median"], spec), f"{format(i['50'][0], spec)} – {format(i['50'][1], spec)}",
+        t.add_row(label, format(sh[key], spec), f"{format(i['50'][0], spec)} – {format(i['50'][1], spec)}",
                   f"{format(i['95'][0], spec)} – {format(i['95'][1], spec)}")
     out.print(t)
-    reg = sh["region"]
-    out.print(f"95 % region (plan view): ellipse {reg['semi_major_m']:.2f} m x {reg['semi_minor_m']:.2f} m "
-              f"(major axis azimuth {reg['major_axis_azimuth_deg']:.1f} deg), {len(reg['parts'])} part(s)")
+    hl = sh["headline"]
+    for q in hl.get("possibilities", []):
+        out.print(f"possibility ({100 * q['probability']:.0f} %): E {q['position_m'][0]:.2f}, N {q['position_m'][1]:.2f}, "
+                  f"U {q['position_m'][2]:.2f} m, range {q['range_m']:.1f} m")
+    reg, r50 = sh["region"], sh["region_50"]
+    out.print(f"95 % region (plan view, highest posterior density): {reg['area_m2']:.1f} m² in {len(reg['parts'])} "
+              f"part(s); 50 %: {r50['area_m2']:.1f} m²; intervals over the whole posterior")
+    out.print(f"prior: {escape(sh['prior']['meaning'])}" + ("" if sh["prior"]["stated_in_case"] else " (default)"))
     st = s["straight_line"]
     if st.get("position_m"):
         out.print(f"straight line ({st['status']}): E {st['position_m'][0]:.2f}, N {st['position_m'][1]:.2f}, "

@@ -31,14 +31,15 @@ import numpy as np
 
 from reconstruct import limits
 from reconstruct.errors import InputError
+from reconstruct.inputs.grid import Grid, read_grid_csv
+from reconstruct.inputs.prior import Prior, parse_prior
 from reconstruct.inputs.shot import _check_keys, parse_atmosphere, parse_projectile, read_toml
 from reconstruct.units import to_si
-import csv
 from reconstruct.projectiles import bullets as bdb
 from reconstruct.inputs.shot import referenced_files
 from reconstruct.projectiles import bullets
 
-CASE_KEYS = {"case", "bullet", "bullet_weights", "projectile", "launch", "evidence", "constraints", "atmosphere", "wind", "solver"}
+CASE_KEYS = {"case", "bullet", "bullet_weights", "projectile", "launch", "evidence", "constraints", "atmosphere", "wind", "solver", "prior"}
 CASE_TABLE_KEYS = {"id", "title", "description", "story"}
 LAUNCH_KEYS = {"muzzle_velocity", "muzzle_velocity_sigma", "latitude"}
 COMMON_EVIDENCE_KEYS = {"id", "position", "position_sigma", "path", "impact_speed", "impact_speed_sigma",
@@ -219,34 +220,12 @@ class Evidence:
 TERRAIN_HEADER = ("e_m", "n_m", "u_m")
 
 
-@dataclass
-class Terrain:
+class Terrain(Grid):
     """The shooter's ground as a height grid: heights ``u`` (nE, nN) at the nodes of a rectilinear grid ``e`` x ``n``
     (increasing, metres, scene frame), bilinear between nodes; NaN outside the grid."""
-    e: np.ndarray
-    n: np.ndarray
-    u: np.ndarray
-    path: str = ""
 
     def height(self, E, N):
-        E = np.asarray(E, float)
-        N = np.asarray(N, float)
-        ge, gn = self.e, self.n
-        inside = (E >= ge[0]) & (E <= ge[-1]) & (N >= gn[0]) & (N <= gn[-1])
-        Ec = np.clip(np.nan_to_num(E, nan=ge[0]), ge[0], ge[-1])
-        Nc = np.clip(np.nan_to_num(N, nan=gn[0]), gn[0], gn[-1])
-        i = np.clip(np.searchsorted(ge, Ec, side="right") - 1, 0, ge.size - 2)
-        j = np.clip(np.searchsorted(gn, Nc, side="right") - 1, 0, gn.size - 2)
-        fx = (Ec - ge[i]) / (ge[i + 1] - ge[i])
-        fy = (Nc - gn[j]) / (gn[j + 1] - gn[j])
-        u = self.u
-        h = ((1 - fx) * (1 - fy) * u[i, j] + fx * (1 - fy) * u[i + 1, j] + (1 - fx) * fy * u[i, j + 1]
-             + fx * fy * u[i + 1, j + 1])
-        return np.where(inside, h, np.nan)
-
-    @property
-    def spacing(self) -> float:
-        return float(min(np.diff(self.e).min(), np.diff(self.n).min()))
+        return self.value(E, N)
 
     def describe(self) -> str:
         return (f"height grid {self.path} ({self.e.size} x {self.n.size} nodes, E {self.e[0]:g}..{self.e[-1]:g} m, "
@@ -256,55 +235,8 @@ class Terrain:
 
 def load_terrain(path, source=None, field_name="constraints.terrain") -> Terrain:
     """Read a terrain CSV: a header line ``e_m,n_m,u_m`` (east, north, height of the ground; metres, scene frame),
-    then one line per grid node, in any order; the nodes must form a complete rectilinear grid (every distinct E
-    with every distinct N exactly once, at least 2 x 2). Lines starting with ``#`` and blank lines are skipped."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(source, field_name, "an existing terrain CSV file (e_m,n_m,u_m)", str(path)) from None
-    except (IsADirectoryError, UnicodeDecodeError, PermissionError) as exc:
-        raise InputError(str(path), "(file)", f"a readable UTF-8 CSV file ({type(exc).__name__})", None) from None
-    rows = []
-    header = None
-    for lineno, row in enumerate(csv.reader(text.splitlines()), start=1):
-        if not row or not "".join(row).strip() or row[0].lstrip().startswith("#"):
-            continue
-        if header is None:
-            header = tuple(c.strip() for c in row)
-            if header != TERRAIN_HEADER:
-                raise InputError(str(path), f"line {lineno}", "the header e_m,n_m,u_m (east, north, height in "
-                                 "metres, scene frame)", ",".join(row))
-            continue
-        if len(row) != 3:
-            raise InputError(str(path), f"line {lineno}", "three numbers e_m,n_m,u_m", ",".join(row))
-        try:
-            vals = [float(c) for c in row]
-        except ValueError:
-            raise InputError(str(path), f"line {lineno}", "three numbers e_m,n_m,u_m", ",".join(row)) from None
-        if not all(math.isfinite(v) for v in vals):
-            raise InputError(str(path), f"line {lineno}", "finite numbers", ",".join(row))
-        rows.append(vals)
-    if header is None or not rows:
-        raise InputError(str(path), "(file)", "a header e_m,n_m,u_m and one line per grid node", "empty")
-    a = np.array(rows)
-    ge, gn = np.unique(a[:, 0]), np.unique(a[:, 1])
-    if ge.size < 2 or gn.size < 2:
-        raise InputError(str(path), "(file)", "a grid with at least two distinct E and two distinct N values",
-                         f"{ge.size} x {gn.size}")
-    if a.shape[0] != ge.size * gn.size:
-        raise InputError(str(path), "(file)", f"a complete rectilinear grid: {ge.size} E values x {gn.size} N values "
-                         f"= {ge.size * gn.size} nodes, each once", f"{a.shape[0]} lines")
-    i = np.searchsorted(ge, a[:, 0])
-    j = np.searchsorted(gn, a[:, 1])
-    u = np.full((ge.size, gn.size), np.nan)
-    seen = np.zeros((ge.size, gn.size), bool)
-    for k in range(a.shape[0]):
-        if seen[i[k], j[k]]:
-            raise InputError(str(path), "(file)", "each grid node once", f"E {a[k, 0]:g}, N {a[k, 1]:g} twice")
-        seen[i[k], j[k]] = True
-        u[i[k], j[k]] = a[k, 2]
-    return Terrain(ge, gn, u, str(path))
+    then one line per grid node (the grid format of inputs/grid.py)."""
+    return read_grid_csv(path, TERRAIN_HEADER, source, field_name, cls=Terrain)
 
 
 @dataclass
@@ -391,6 +323,7 @@ class Case:
     # to 1; empty for the usual single bullet. ``projectile`` is then the first of them.
     bullets: list = field(default_factory=list)
     warnings: list = field(default_factory=list)   # plausible-but-unusual inputs (reconstruct.limits)
+    prior: Prior = field(default_factory=Prior)    # where the shooter was, before the evidence ([prior])
 
     @property
     def paths(self) -> dict[str, list[Evidence]]:
@@ -737,13 +670,14 @@ def _case_from_dict(doc: dict, source: str | None = None, base_dir: Path | None 
     atmos = parse_atmosphere(doc.get("atmosphere"), source, base_dir)
     wind = parse_wind(doc.get("wind"), source)
     solver = parse_solver(doc.get("solver"), source)
+    prior = parse_prior(doc.get("prior"), source, base_dir, _check_keys)
     bullet_id = doc["bullet"] if isinstance(doc.get("bullet"), str) else getattr(proj, "id", None)
     if bullet_list:
         bullet_id = bullet_list[0][0]
     return Case(id=ct["id"], title=ct["title"], description=str(ct.get("description", ct.get("story", ""))),
                 projectile=proj, muzzle_velocity=mv, muzzle_velocity_sigma=mvs, evidence=evidence,
                 constraints=constraints, atmosphere=atmos, wind=wind, latitude=lat, solver=solver, source=source,
-                bullet_id=bullet_id, bullets=bullet_list)
+                bullet_id=bullet_id, bullets=bullet_list, prior=prior)
 
 
 def parse_bullets(doc: dict, source) -> list:
@@ -794,6 +728,8 @@ def load_case(path) -> Case:
                 pass
     if case.constraints.terrain is not None:
         case.inputs.append(case.constraints.terrain.path)
+    if case.prior.grid is not None:
+        case.inputs.append(case.prior.grid.path)
     atm = doc.get("atmosphere") or {}
     if isinstance(atm, dict) and isinstance(atm.get("profile"), str):
         p = Path(atm["profile"])

@@ -68,6 +68,9 @@ from reconstruct.flight.solvers.mpm import ModifiedPointMass
 from reconstruct.flight.solvers.six_dof import SixDof
 from reconstruct.inputs.scene import direction_from_angles
 from reconstruct.flight.solvers.six_dof import auto_dt
+from reconstruct.inverse.regions import (ellipse_outline, ellipse_region, hpd_regions, in_ellipse, in_region,  # noqa: F401
+                                         outline)
+from reconstruct.inverse.weights import K_HAT_GOOD, effective_size, log_jacobian, psis, weighted_quantile
 
 LEVELS = (0.5, 0.95)
 DEFAULT_SAMPLES = 20000
@@ -99,66 +102,6 @@ class SolveResult:
     model: object = None                 # the PointMass used (for the recording)
     atmosphere: object = None
     refined: dict | None = None          # per-candidate arrays of a refinement (see refine)
-
-
-# ----------------------------------------------------------------------------------------------------------------
-# weighted statistics
-# ----------------------------------------------------------------------------------------------------------------
-def weighted_quantile(x, w, q):
-    x = np.asarray(x, float)
-    w = np.asarray(w, float)
-    m = np.isfinite(x) & (w > 0)
-    x, w = x[m], w[m]
-    if x.size == 0:
-        return np.full(np.shape(q), np.nan)
-    o = np.argsort(x)
-    x, w = x[o], w[o]
-    c = np.cumsum(w) - 0.5 * w
-    c /= w.sum()
-    return np.interp(q, c, x)
-
-
-def effective_size(w) -> float:
-    w = np.asarray(w, float)
-    s = w.sum()
-    return float(s * s / np.sum(w * w)) if s > 0 else 0.0
-
-
-def ellipse_region(xy: np.ndarray, w: np.ndarray, level: float) -> dict:
-    """The ellipse holding ``level`` of the weight: weighted mean, weighted covariance, Mahalanobis quantile."""
-    w = w / w.sum()
-    mu = w @ xy
-    d = xy - mu
-    C = (d * w[:, None]).T @ d
-    C = C + np.eye(2) * max(1e-12, 1e-10 * np.trace(C))
-    Ci = np.linalg.inv(C)
-    m2 = np.einsum("ij,jk,ik->i", d, Ci, d)
-    r2 = float(weighted_quantile(m2, w, level))
-    evals, evecs = np.linalg.eigh(C)
-    semi = np.sqrt(np.maximum(evals, 0) * r2)
-    major = evecs[:, 1]
-    orient = math.degrees(math.atan2(major[0], major[1])) % 180.0   # azimuth of the major axis, 0..180
-    return {"level": level, "center_m": mu.tolist(), "semi_major_m": float(semi[1]), "semi_minor_m": float(semi[0]),
-            "major_axis_azimuth_deg": orient, "area_m2": float(math.pi * semi[0] * semi[1]),
-            "covariance_m2": C.tolist(), "mahalanobis2": r2}
-
-
-def in_ellipse(region: dict, point) -> bool:
-    p = np.asarray(point, float)[:2] - np.asarray(region["center_m"])
-    return float(p @ np.linalg.inv(np.asarray(region["covariance_m2"])) @ p) <= region["mahalanobis2"]
-
-
-def ellipse_outline(region: dict, n: int = 72) -> np.ndarray:
-    C = np.asarray(region["covariance_m2"])
-    evals, evecs = np.linalg.eigh(C)
-    t = np.linspace(0, 2 * math.pi, n)
-    circ = np.stack([np.cos(t), np.sin(t)], 1) * np.sqrt(np.maximum(evals, 0) * region["mahalanobis2"])
-    return np.asarray(region["center_m"]) + circ @ evecs.T
-
-
-def in_region(region: dict, point) -> bool:
-    """Is the plan-view point inside the credible region (any of its parts)?"""
-    return any(in_ellipse(p, point) for p in region["parts"])
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -515,9 +458,45 @@ def _find_roots(case, S_, table, rows_all=None, chunk=20000, max_roots=2):
             np.concatenate(res["t"]), np.concatenate(res["enu"]))
 
 
+def _root_jacobian(case, S_, table, sub, lr_sub):
+    """dR/dpsi along the curve of roots (muzzle at the sampled height) at each root: R the horizontal range back to the
+    muzzle, psi the arrival path angle; from the table, implicitly (dR/dpsi = R_psi - R_lr F_psi / F_lr)."""
+    P = S_["P"][sub]
+    F0, E0, N0, _, _ = _root_function(case, S_, table, sub)
+    eps = 0.25 * float(table.th[1] - table.th[0]) if table.th.size > 1 else 1e-4
+    pa = S_["pa"][sub]
+    lo_, hi_ = float(table.th[0]), float(table.th[-1])
+    pp, pm = np.minimum(pa + eps, hi_), np.maximum(pa - eps, lo_)
+    Fp, Ep, Np, _, _ = _root_function(case, {**S_, "pa": _with(S_["pa"], sub, pp)}, table, sub)
+    Fm, Em, Nm, _, _ = _root_function(case, {**S_, "pa": _with(S_["pa"], sub, pm)}, table, sub)
+    h = table.lr[1] - table.lr[0]
+    u = np.clip((lr_sub - table.lr[0]) / h, 0, table.lr.size - 1 - 1e-9)
+    j = u.astype(int)
+    fr = u - j
+    r = np.arange(sub.size)
+    R = lambda E, N: np.hypot(E - P[:, 0:1], N - P[:, 1:2])  # noqa: E731
+    at = lambda A: A[r, j] + fr * (A[r, j + 1] - A[r, j])    # noqa: E731
+    R0 = R(E0, N0)
+    dpsi = np.maximum(pp - pm, 1e-12)
+    F_psi = (at(Fp) - at(Fm)) / dpsi
+    R_psi = (at(R(Ep, Np)) - at(R(Em, Nm))) / dpsi
+    F_lr = (F0[r, j + 1] - F0[r, j]) / h
+    R_lr = (R0[r, j + 1] - R0[r, j]) / h
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return R_psi - R_lr * F_psi / F_lr
+
+
+def _with(a, idx, values):
+    out = a.copy()
+    out[idx] = values
+    return out
+
+
 def _refine_roots(case, S_, atm, rows, branch, lr, tpred, enu, dt, max_range, progress=None):
-    """Per branch, a fine table over the span of that branch's roots; re-find each root there."""
+    """Per branch, a fine table over the span of that branch's roots; re-find each root there, and the Jacobian
+    dR/dpsi of each root on that table. Returns (paths integrated for the tables, dR/dpsi per root)."""
     n_paths = 0
+    jac = np.full(rows.size, np.nan)
     for b in np.unique(branch):
         m = np.nonzero(branch == b)[0]
         a, c = float(lr[m].max()), float(lr[m].min())
@@ -545,7 +524,8 @@ def _refine_roots(case, S_, atm, rows, branch, lr, tpred, enu, dt, max_range, pr
             lr[idx] = lr_new
             tpred[idx] = pick(T)
             enu[idx] = np.stack([pick(E), pick(N), pick(U)], 1)
-    return n_paths
+        jac[m] = _root_jacobian(case, S_, table, sub, lr[m])
+    return n_paths, jac
 
 
 def _integrate_roots(case, S_, model_args, rows, lr, tpred, dt, progress=None):
@@ -632,9 +612,10 @@ def _bullet_paths(case, S_, rng, dt, atm, reach, rho_lo, prog):
     keep = _plausible(cons, enu, S_["P"][rows])
     rows, branch, lr, tpred, enu = rows[keep], branch[keep], lr[keep], tpred[keep], enu[keep]
     fine_paths = 0
+    jac = np.full(rows.size, np.nan)
     if rows.size:
-        fine_paths = _refine_roots(case, S_, atm, rows, branch, lr, tpred, enu, dt, reach,
-                                   progress=lambda f: prog("predictor table (fine)", f))
+        fine_paths, jac = _refine_roots(case, S_, atm, rows, branch, lr, tpred, enu, dt, reach,
+                                        progress=lambda f: prog("predictor table (fine)", f))
     model_args = {"pos": (case.projectile, atm, None), "kw": {"latitude": case.latitude,
                                                              "azimuth": float(np.median(S_["az"]))}}
     numerics = {"method": "rk4", "samples": n, "table_paths": table.n_paths + fine_paths, "roots_found": n_coarse,
@@ -678,6 +659,11 @@ def _bullet_paths(case, S_, rng, dt, atm, reach, rho_lo, prog):
         ev0 = items[0]
         if ev0.impact_speed is not None:
             logw += -0.5 * ((v_imp - ev0.impact_speed) / ev0.impact_speed_sigma) ** 2
+        # the stated prior per plan area and the Jacobian from the sampled directions to positions (weights.py)
+        rng_h = np.hypot(pos[:, 0] - P[:, 0], pos[:, 1] - P[:, 1])
+        log_prior = case.prior.log_density(pos[:, 0], pos[:, 1], rng_h)
+        log_jac = log_jacobian(rng_h, jac, S_["pa"][rows])
+        logw += log_prior + log_jac
         ok = in_band & in_reg & np.isfinite(logw)
         w = np.zeros(rows.size)
         if ok.any():
@@ -692,7 +678,8 @@ def _bullet_paths(case, S_, rng, dt, atm, reach, rho_lo, prog):
                "time_of_flight_s": -tm, "impact_speed_mps": v_imp, "muzzle_velocity_mps": S_["mv"][rows],
                "impact_e_m": P[:, 0], "impact_n_m": P[:, 1], "impact_u_m": P[:, 2],
                "impact_azimuth_deg": np.degrees(S_["az"][rows]), "impact_path_angle_deg": np.degrees(S_["pa"][rows]),
-               "in_band": in_band, "in_region": in_reg, "logw": logw}
+               "in_band": in_band, "in_region": in_reg, "logw": logw, "log_prior": log_prior,
+               "log_jacobian": log_jac}
         sol["drag_scale"] = np.ones(rows.size) if S_["ds"] is None else S_["ds"][rows]
         if S_["wind"] is not None:
             for k, c in enumerate(("wind_e_mps", "wind_n_mps", "wind_u_mps")):
@@ -814,6 +801,14 @@ def _solve(case: Case, samples: int | None = None, seed: int | None = None, *, d
         sol, numerics, model = _several_bullets(case, S_, rng, dt, atm, reach, rho_lo, prog)
     rows = sol.get("sample", np.zeros(0, int))
 
+    # Pareto-smoothed importance weights over every solution (all bullets together)
+    k_hat = math.nan
+    if sol and np.isfinite(sol["logw"]).any():
+        numerics["effective_samples_raw"] = effective_size(sol["weight"])
+        lw, k_hat = psis(sol["logw"])
+        sol["weight"] = np.where(np.isfinite(lw), np.exp(lw), 0.0)
+    numerics["pareto_k"] = None if not math.isfinite(k_hat) else float(k_hat)
+
     # 4. straight line from the same samples
     prog("straight-line estimate", 0.0)
     straight = _straight_line(case, S_)
@@ -836,7 +831,7 @@ def _solve(case: Case, samples: int | None = None, seed: int | None = None, *, d
                "path_consistency": consistency, "contradiction": {"reasons": reasons} if reasons else None}
     best = None
     if status == "ok":
-        shooter, best = _summarize(sol, w)
+        shooter, best = _summarize(case, sol, w)
         summary["shooter"] = shooter
     else:
         summary["shooter"] = None
@@ -928,24 +923,39 @@ def _why_empty(case, S_, sol, n):
             "region limits with non-zero weight: the constraints cannot all hold")
 
 
+def _line_distance(g, P, d, h):
+    """Distance s > 0 back along the straight line P - s d to the muzzle height h above the ground (NaN if none)."""
+    if g.terrain is not None:
+        return _line_meets_terrain(g, P, d, h)
+    gE, gN = g.ground_slope
+    denom = d[:, 2] - gE * d[:, 0] - gN * d[:, 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return (P[:, 2] - g.ground(P[:, 0], P[:, 1]) - h) / denom
+
+
 def _straight_line(case, S_, use_region=True):
+    """The straight-line (trajectory rod) answer from the same samples, under the same prior: its weights carry the
+    prior and the Jacobian of its own map from direction to position (R = s * horizontal part of d)."""
     g = case.constraints
     P, d, h = S_["P"], S_["d"], S_["h"]
-    if g.terrain is not None:
-        s = _line_meets_terrain(g, P, d, h)
-    else:
-        gE, gN = g.ground_slope
-        denom = d[:, 2] - gE * d[:, 0] - gN * d[:, 1]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            s = (P[:, 2] - g.ground(P[:, 0], P[:, 1]) - h) / denom
+    s = _line_distance(g, P, d, h)
     ok = np.isfinite(s) & (s > 0)
     pos = P - np.where(ok, s, np.nan)[:, None] * d
     if use_region:
         ok &= g.region_ok(np.nan_to_num(pos, nan=np.inf), P)
-    lw = S_["logw"]
-    w = np.where(ok & np.isfinite(lw), np.exp(lw - (lw[np.isfinite(lw)].max() if np.isfinite(lw).any() else 0)), 0.0)
+    rng_h = np.hypot(pos[:, 0] - P[:, 0], pos[:, 1] - P[:, 1])
+    eps = 1e-5
+    R_at = lambda da: _line_distance(g, P, direction_from_angles(S_["az"], S_["pa"] + da), h) * np.cos(S_["pa"] + da)  # noqa: E731
+    with np.errstate(invalid="ignore"):
+        dR = (R_at(eps) - R_at(-eps)) / (2 * eps)
+        lw = S_["logw"] + case.prior.log_density(pos[:, 0], pos[:, 1], rng_h) + log_jacobian(rng_h, dR, S_["pa"])
+    ok &= np.isfinite(lw)
+    w = np.zeros(lw.size)
+    if ok.any():
+        sm, _ = psis(np.where(ok, lw, -np.inf))
+        w = np.where(ok, np.exp(sm), 0.0)
     out = {"e_m": pos[:, 0], "n_m": pos[:, 1], "u_m": pos[:, 2], "weight": w,
-           "range_m": np.hypot(pos[:, 0] - P[:, 0], pos[:, 1] - P[:, 1]),
+           "range_m": rng_h,
            "elevation_deg": -np.degrees(S_["pa"]), "azimuth_deg": np.degrees(S_["az"])}
     if use_region:
         out["unconstrained"] = _straight_line(case, S_, use_region=False)
@@ -999,58 +1009,158 @@ def _intervals(x, w):
     return {"median": float(q[2]), "50": [float(q[1]), float(q[3])], "95": [float(q[0]), float(q[4])]}
 
 
-def _summarize(sol, w):
+INTERVAL_KEYS = ("range_m", "muzzle_height_m", "u_m", "quadrant_elevation_deg", "azimuth_deg", "time_of_flight_s",
+                 "impact_speed_mps", "muzzle_velocity_mps")
+ONE_ANSWER = 0.9        # a branch holding at least this much is "the" answer; below, the headline gives the possibilities
+HEADLINE_METHOD = ("the posterior median of the horizontal range on the most probable branch; every other headline "
+                   "quantity (position, QE, azimuth, time of flight, impact speed, muzzle height) is the posterior "
+                   "mean among that branch's solutions within a narrow window of range about that median (Gaussian, "
+                   "a tenth of the branch's interquartile range), so that they all describe one point; the range is "
+                   "that point's distance from the first impact")
+
+
+def _circular_mean_deg(x, w):
+    a = np.radians(x)
+    return float(np.degrees(math.atan2(float(np.sum(w * np.sin(a))), float(np.sum(w * np.cos(a))))) % 360.0)
+
+
+def _headline_point(sol, w, mb) -> dict:
+    """One point of the solution set of a branch: at the branch's median range (see HEADLINE_METHOD)."""
+    r = sol["range_m"][mb]
+    wb = w[mb]
+    q25, r_med, q75 = weighted_quantile(r, wb, [0.25, 0.5, 0.75])
+    h = max(0.1 * float(q75 - q25), 1e-3 * max(float(r_med), 1.0), 1e-4)
+    k = wb * np.exp(-0.5 * ((r - r_med) / h) ** 2)
+    if not k.sum() > 0:
+        k = wb
+    avg = lambda key: float(np.sum(k * sol[key][mb]) / k.sum())  # noqa: E731
+    pos = [avg("e_m"), avg("n_m"), avg("u_m")]
+    imp = [avg("impact_e_m"), avg("impact_n_m"), avg("impact_u_m")]
+    return {"position_m": pos, "impact_m": imp,
+            "range_m": float(math.hypot(pos[0] - imp[0], pos[1] - imp[1])),
+            "bearing_from_impact_deg": math.degrees(math.atan2(pos[0] - imp[0], pos[1] - imp[1])) % 360.0,
+            "quadrant_elevation_deg": avg("quadrant_elevation_deg"),
+            "azimuth_deg": _circular_mean_deg(sol["azimuth_deg"][mb], k),
+            "time_of_flight_s": avg("time_of_flight_s"), "impact_speed_mps": avg("impact_speed_mps"),
+            "muzzle_height_m": avg("muzzle_height_m"), "median_range_m": float(r_med), "window_m": float(h)}
+
+
+def _admissible(case):
+    """Plan positions (E, N) the region limits allow (for the regions; muzzle height is not a plan limit)."""
+    cons = case.constraints
+    P0 = case.path_items()[0].position
+
+    def ok(E, N):
+        good = np.ones(np.shape(E), bool)
+        r = np.hypot(E - P0[0], N - P0[1])
+        if cons.min_range is not None:
+            good &= r >= cons.min_range
+        if cons.max_range is not None:
+            good &= r <= cons.max_range
+        for lim, X in ((cons.east, E), (cons.north, N)):
+            if lim is not None:
+                good &= (X >= lim[0]) & (X <= lim[1])
+        return good
+    return ok
+
+
+def _branch_masses(sol, w):
     m = w > 0
-    xy = np.stack([sol["e_m"], sol["n_m"]], 1)
     wt = w.sum()
-    parts = {lvl: [] for lvl in LEVELS}
+    return {int(b): float(w[m & (sol["branch"] == b)].sum() / wt) for b in np.unique(sol["branch"][m])}
+
+
+def _prior_sensitivity(case, sol, w, origin) -> list[dict]:
+    """The same solutions re-weighted to each alternative prior: the region and range interval under each."""
+    out = []
+    lp = sol["log_prior"]
+    for alt in case.prior.alternatives():
+        la = alt.log_density(sol["e_m"], sol["n_m"], sol["range_m"])
+        with np.errstate(invalid="ignore"):
+            d = np.where(w > 0, la - lp, -np.inf)
+        fin = np.isfinite(d)
+        if not fin.any():
+            out.append({"prior": alt.kind, "status": "no solution has prior mass"})
+            continue
+        wa = np.where(fin, w * np.exp(d - d[fin].max()), 0.0)
+        reg = hpd_regions(sol["e_m"], sol["n_m"], wa, sol["branch"], (0.95,), origin, _admissible(case))[0.95]
+        out.append({"prior": alt.kind, "meaning": alt.describe(), "region_95_area_m2": reg["area_m2"],
+                    "range_m": _intervals(sol["range_m"], wa), "branch_masses": _branch_masses(sol, wa),
+                    "effective_samples": effective_size(wa)})
+    return out
+
+
+def _summarize(case, sol, w):
+    m = w > 0
+    wt = w.sum()
+    xy = np.stack([sol["e_m"], sol["n_m"]], 1)
+    origin = [float(np.average(sol[k][m], weights=w[m])) for k in ("impact_e_m", "impact_n_m")]
+    ell = {lvl: [] for lvl in LEVELS}
     branches = []
     for b in np.unique(sol["branch"][m]):
         mb = m & (sol["branch"] == b)
         mass = float(w[mb].sum() / wt)
         if mass < 0.005 or mb.sum() < 5:
             continue
-        br = {"branch": int(b), "mass": mass}
         for lvl in LEVELS:
             reg = ellipse_region(xy[mb], w[mb], lvl)
             reg["branch"], reg["mass"] = int(b), mass
-            parts[lvl].append(reg)
-        br["position_m"] = [float(np.average(sol[k][mb], weights=w[mb])) for k in ("e_m", "n_m", "u_m")]
-        br["range_m"] = _intervals(sol["range_m"][mb], w[mb])
-        branches.append(br)
-    main = max(branches, key=lambda b: b["mass"])
+            ell[lvl].append(reg)
+        pt = _headline_point(sol, w, mb)
+        iv = {k: _intervals(sol[k][mb], w[mb]) for k in INTERVAL_KEYS}
+        branches.append({"branch": int(b), "mass": mass, "position_m": pt["position_m"], "range_m": iv["range_m"],
+                         "headline": pt, "intervals": iv, "effective_samples": effective_size(w[mb])})
+    branches.sort(key=lambda x: x["branch"])
+    main = max(branches, key=lambda x: x["mass"])
     mb = m & (sol["branch"] == main["branch"])
-    pos = np.array(main["position_m"])
-    # the solution nearest the best estimate (for the recording's best trajectory)
+    pt = main["headline"]
+    pos = np.array(pt["position_m"])
     cand = np.nonzero(mb)[0]
     dist = np.linalg.norm(np.stack([sol["e_m"][cand], sol["n_m"][cand], sol["u_m"][cand]], 1) - pos, axis=1)
     best = int(cand[np.argmin(dist)])
-    region = {lvl: {"level": lvl, "kind": "plan-view ellipse(s) (east, north) holding this fraction of the weighted "
-                                        "solutions of each branch", "parts": parts[lvl]} for lvl in LEVELS}
-    r95 = dict(region[0.95])
-    p0 = next(p for p in r95["parts"] if p["branch"] == main["branch"])
-    r95.update({"center_m": p0["center_m"], "semi_major_m": p0["semi_major_m"], "semi_minor_m": p0["semi_minor_m"],
-                "major_axis_azimuth_deg": p0["major_axis_azimuth_deg"]})
-    keys = ("range_m", "muzzle_height_m", "u_m", "quadrant_elevation_deg", "azimuth_deg", "time_of_flight_s",
-            "impact_speed_mps", "muzzle_velocity_mps")
-    intervals = {k: _intervals(sol[k][mb], w[mb]) for k in keys}
-    P0 = np.array([np.average(sol[k][mb], weights=w[mb]) for k in ("impact_e_m", "impact_n_m", "impact_u_m")])
-    bearing = math.degrees(math.atan2(pos[0] - P0[0], pos[1] - P0[1])) % 360.0
+    regions = hpd_regions(sol["e_m"], sol["n_m"], w, sol["branch"], LEVELS, origin, _admissible(case))
+    kind = ("highest-posterior-density region in plan view (east, north): the smallest area holding this fraction "
+            "of the whole posterior (every branch), as polygons in metres, scene frame")
+    for lvl in LEVELS:
+        regions[lvl]["kind"] = kind
+    possible = [b for b in branches if b["mass"] >= 0.05]
+    if main["mass"] >= ONE_ANSWER or len(possible) < 2:
+        headline = {"kind": "one answer", "branch": main["branch"], "probability": main["mass"],
+                    "method": HEADLINE_METHOD}
+    else:
+        headline = {"kind": f"{len(possible)} possibilities", "method": HEADLINE_METHOD,
+                    "note": f"no branch holds {ONE_ANSWER:.0%} of the posterior: the shooter was at one of these "
+                            "places (near or far solution of the same evidence); the headline numbers describe the "
+                            "more probable one",
+                    "possibilities": [{"branch": b["branch"], "probability": b["mass"], **{
+                        k: b["headline"][k] for k in ("position_m", "range_m", "quadrant_elevation_deg", "azimuth_deg",
+                                                      "time_of_flight_s", "impact_speed_mps")}}
+                                      for b in sorted(possible, key=lambda x: -x["mass"])]}
     shooter = {
-        "position_m": pos.tolist(),
-        "bearing_from_impact_deg": bearing,
+        "position_m": pt["position_m"],
+        "bearing_from_impact_deg": pt["bearing_from_impact_deg"],
         "position_frame": "ENU (east, north, up), metres, scene origin",
-        "region": r95,
-        "region_50": region[0.5],
-        "range_m": intervals["range_m"]["median"],
-        "quadrant_elevation_deg": intervals["quadrant_elevation_deg"]["median"],
-        "azimuth_deg": intervals["azimuth_deg"]["median"],
-        "time_of_flight_s": intervals["time_of_flight_s"]["median"],
-        "impact_speed_mps": intervals["impact_speed_mps"]["median"],
-        "muzzle_height_m": intervals["muzzle_height_m"]["median"],
-        "intervals": intervals,
+        "headline": headline,
+        "range_m": pt["range_m"],
+        "quadrant_elevation_deg": pt["quadrant_elevation_deg"],
+        "azimuth_deg": pt["azimuth_deg"],
+        "time_of_flight_s": pt["time_of_flight_s"],
+        "impact_speed_mps": pt["impact_speed_mps"],
+        "muzzle_height_m": pt["muzzle_height_m"],
+        "region": regions[0.95],
+        "region_50": regions[0.5],
+        "region_kernel": regions["kernel"],
+        "ellipses": {"meaning": "summary only: per branch, the plan-view ellipse (weighted mean and covariance) "
+                                "holding this fraction of that branch's solutions; semi_major_m and semi_minor_m are "
+                                "semi-axes",
+                     "95": {"level": 0.95, "parts": ell[0.95]}, "50": {"level": 0.5, "parts": ell[0.5]}},
+        "intervals": {k: _intervals(sol[k][m], w[m]) for k in INTERVAL_KEYS},
+        "intervals_meaning": "equal-tailed intervals over the whole posterior (every branch); per branch in "
+                             "branches[k].intervals",
         "branches": branches,
         "main_branch": main["branch"],
+        "prior": case.prior.to_json(),
+        "prior_sensitivity": _prior_sensitivity(case, sol, w, origin),
     }
     return shooter, best
 

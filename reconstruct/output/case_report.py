@@ -52,22 +52,35 @@ def markdown(res: SolveResult, provenance: dict) -> str:
                  "or the assumed bullet and muzzle velocity is wrong. Each should be re-examined before any further "
                  "conclusion is drawn.")
     else:
-        reg = sh["region"]
+        reg, r50 = sh["region"], sh["region_50"]
         iv = sh["intervals"]
-        L.append(f"Under the assumptions below, the evidence is consistent with a muzzle position around "
-                 f"**{_pos(sh['position_m'])}** (scene frame: east, north, up from the survey origin), "
-                 f"at a horizontal distance of about **{_f(sh['range_m'])} m** from the first impact, in the direction "
+        hl = sh["headline"]
+        L.append(f"Under the assumptions below and the stated prior, the evidence is consistent with a muzzle position "
+                 f"around **{_pos(sh['position_m'])}** (scene frame: east, north, up from the survey origin), "
+                 f"at a horizontal distance of **{_f(sh['range_m'])} m** from the first impact, in the direction "
                  f"{_f(sh['bearing_from_impact_deg'], '.1f')} deg (clockwise from north) as seen from the impact.")
+        if hl.get("possibilities"):
+            L.append("")
+            L.append(f"**{hl['note'][0].upper() + hl['note'][1:]}:**")
+            for q in hl["possibilities"]:
+                L.append(f"- probability {100 * q['probability']:.0f} %: around {_pos(q['position_m'])}, "
+                         f"{_f(q['range_m'])} m from the first impact, QE {_f(q['quadrant_elevation_deg'], '.2f')} deg, "
+                         f"time of flight {_f(q['time_of_flight_s'], '.3f')} s")
         L.append("")
-        L.append(f"- 95 % credible region in plan view: an ellipse centred on E {_f(reg['center_m'][0], '.2f')} m, "
-                 f"N {_f(reg['center_m'][1], '.2f')} m with semi-axes {_f(reg['semi_major_m'], '.2f')} m (along "
-                 f"azimuth {_f(reg['major_axis_azimuth_deg'], '.1f')} deg) and {_f(reg['semi_minor_m'], '.2f')} m"
-                 + (f", plus {len(reg['parts']) - 1} further part(s) (separate solution branches, below)"
-                    if len(reg["parts"]) > 1 else "") + ".")
-        r50 = sh["region_50"]["parts"][0]
-        L.append(f"- 50 % credible region: semi-axes {_f(r50['semi_major_m'], '.2f')} m and "
-                 f"{_f(r50['semi_minor_m'], '.2f')} m.")
-        L.append(f"- Horizontal distance from the first impact (95 %): {_iv(iv['range_m'])} m; 50 %: "
+        L.append(f"These numbers describe one point: {hl['method']}.")
+        L.append("")
+        pr = sh["prior"]
+        L.append(f"- Prior on where the shooter was: {pr['meaning']}"
+                 + ("" if pr["stated_in_case"] else " (the default; the case states no [prior]).") )
+        L.append(f"- 95 % credible region in plan view (highest posterior density: the smallest area holding 95 % of "
+                 f"the posterior): {len(reg['parts'])} part(s), {_f(reg['area_m2'], '.1f')} m² in all"
+                 + (" (separate solution branches, below)" if len(reg["parts"]) > 1 else "")
+                 + f"; 50 % region: {_f(r50['area_m2'], '.1f')} m². Drawn in the figures; vertices in the JSON output.")
+        el = next((e for e in sh["ellipses"]["95"]["parts"] if e["branch"] == sh["main_branch"]), None)
+        if el is not None:
+            L.append(f"- Across the line of fire the main branch's solutions spread over about "
+                     f"{_f(2 * el['semi_minor_m'], '.2f')} m (twice the semi-minor axis of its 95 % summary ellipse).")
+        L.append(f"- Horizontal distance from the first impact (95 %, whole posterior): {_iv(iv['range_m'])} m; 50 %: "
                  f"{_f(iv['range_m']['50'][0])} to {_f(iv['range_m']['50'][1])} m.")
         L.append(f"- Muzzle height above the ground (95 %): {_iv(iv['muzzle_height_m'], '.2f')} m.")
         L.append(f"- Quadrant elevation of the barrel: {_f(sh['quadrant_elevation_deg'], '.2f')} deg "
@@ -76,6 +89,11 @@ def markdown(res: SolveResult, provenance: dict) -> str:
         L.append(f"- Time of flight: {_f(sh['time_of_flight_s'], '.3f')} s (95 %: "
                  f"{_iv(iv['time_of_flight_s'], '.3f')} s); speed at the first impact "
                  f"{_f(sh['impact_speed_mps'], '.0f')} m/s (95 %: {_iv(iv['impact_speed_mps'], '.0f')} m/s).")
+        for alt in sh.get("prior_sensitivity", []):
+            if "range_m" in alt:
+                L.append(f"- Prior sensitivity: under the prior {alt['prior']} ({alt['meaning']}) the 95 % region "
+                         f"would be {_f(alt['region_95_area_m2'], '.1f')} m² and the 95 % range interval "
+                         f"{_iv(alt['range_m'])} m.")
         L.append("")
         L.append("A 95 % credible region means: given the stated measurement uncertainties, constraints and "
                  "physical model, the muzzle lies inside it with a probability of 95 %. It is not a statement "
@@ -84,8 +102,8 @@ def markdown(res: SolveResult, provenance: dict) -> str:
             L.append("")
             L.append("The evidence admits more than one family of solutions:")
             for b in sh["branches"]:
-                L.append(f"- branch {b['branch']} ({100 * b['mass']:.1f} % of the weight): around {_pos(b['position_m'])}, "
-                         f"range {_iv(b['range_m'])} m (95 %)")
+                L.append(f"- branch {b['branch']} ({100 * b['mass']:.1f} % of the posterior): around "
+                         f"{_pos(b['position_m'])}, range {_iv(b['range_m'])} m (95 % within the branch)")
     if s.get("bullets"):
         L.append("")
         L.append("## Which bullet")
@@ -237,9 +255,9 @@ def _limits(res: SolveResult) -> list[str]:
     sh = s.get("shooter")
     if sh is not None:
         iv = sh["intervals"]["range_m"]
-        reg = sh["region"]
+        reg = next((e for e in sh["ellipses"]["95"]["parts"] if e["branch"] == sh["main_branch"]), None)
         width = iv["95"][1] - iv["95"][0]
-        if reg["semi_major_m"] > 5 * max(reg["semi_minor_m"], 1e-6):
+        if reg is not None and reg["semi_major_m"] > 5 * max(reg["semi_minor_m"], 1e-6):
             out.append(f"The distance along the line of fire is much less well determined than the line itself: the "
                        f"95 % interval of horizontal distance spans {width:.1f} m, while across the line the region is "
                        f"{2 * reg['semi_minor_m']:.2f} m wide. The distance is set mainly by the muzzle height band "
