@@ -150,7 +150,7 @@ def noisy_direction(azimuth: float, path_angle: float, sigma: float, rng: np.ran
 
 
 def case_dict(truth: Truth, sigma_deg: float, *, samples: int, seed: int, noise: bool = True,
-              noise_seed: int = 0) -> dict:
+              noise_seed: int = 0, prior: str | None = None) -> dict:
     """The scene as a case (schema of cases/outdoor-rifle-wall-300m.toml), evidence = truth + stated noise."""
     rng = _scene_rng(noise_seed, truth.setting, truth.index, 1 + round(100 * sigma_deg))
     az, pa = math.radians(truth.arrival_azimuth_deg), math.radians(truth.arrival_path_angle_deg)
@@ -158,7 +158,7 @@ def case_dict(truth: Truth, sigma_deg: float, *, samples: int, seed: int, noise:
     if noise:
         pos = pos + rng.standard_normal(3) * POSITION_SIGMA
         az, pa = noisy_direction(az, pa, math.radians(sigma_deg), rng)
-    return {
+    doc = {
         "bullet": BULLET_ID,
         "case": {"id": f"independent-{SETTINGS[truth.setting]}-{truth.index}",
                  "title": f"Independent calibration scene {truth.setting}{truth.index} ({truth.kind})",
@@ -173,6 +173,9 @@ def case_dict(truth: Truth, sigma_deg: float, *, samples: int, seed: int, noise:
                         "min_range": f"{MIN_RANGE:g} m", "max_range": f"{MAX_RANGE:g} m"},
         "solver": {"samples": samples, "seed": seed},
     }
+    if prior:
+        doc["prior"] = {"kind": prior}
+    return doc
 
 
 def _area(region: dict) -> float:
@@ -181,11 +184,13 @@ def _area(region: dict) -> float:
     return float(sum(p.get("area_m2", 0.0) for p in region.get("parts", [])))
 
 
-def solve_scene(truth: Truth, sigma_deg: float, *, samples: int, seed: int, noise: bool = True) -> dict:
+def solve_scene(truth: Truth, sigma_deg: float, *, samples: int, seed: int, noise: bool = True,
+                prior: str | None = None) -> dict:
     """Solve the scene with reconstruct and score it against the truth."""
     from reconstruct.inverse import in_region, solve
     from reconstruct.inputs.scene import case_from_dict
-    doc = case_dict(truth, sigma_deg, samples=samples, seed=1000 + truth.index, noise=noise, noise_seed=seed)
+    doc = case_dict(truth, sigma_deg, samples=samples, seed=1000 + truth.index, noise=noise, noise_seed=seed,
+                    prior=prior)
     case = case_from_dict(doc, f"<independent scene {truth.setting}{truth.index}>")
     t = time.perf_counter()
     res = solve(case)
@@ -211,15 +216,15 @@ def solve_scene(truth: Truth, sigma_deg: float, *, samples: int, seed: int, nois
 
 
 def _job(args):
-    setting, index, seed, sigmas, samples, bc_sigma = args
+    setting, index, seed, sigmas, samples, bc_sigma, prior = args
     truth = make_truth(setting, index, seed, bc_sigma)
-    return truth, [solve_scene(truth, s, samples=samples, seed=seed) for s in sigmas]
+    return truth, [solve_scene(truth, s, samples=samples, seed=seed, prior=prior) for s in sigmas]
 
 
-def run(settings, sigmas, n, samples, seed, jobs=1, log=None):
+def run(settings, sigmas, n, samples, seed, jobs=1, log=None, prior=None):
     """All scenes: {(setting, sigma): [record, ...]} and the truths."""
     bc_sigma = case_bc_sigma()
-    tasks = [(s, k, seed, tuple(sigmas), samples, bc_sigma) for s in settings for k in range(n)]
+    tasks = [(s, k, seed, tuple(sigmas), samples, bc_sigma, prior) for s in settings for k in range(n)]
     records = {(s, sg): [] for s in settings for sg in sigmas}
     truths = []
     t0 = time.perf_counter()
@@ -345,6 +350,8 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=1, help="processes (default 1: the machine is shared)")
     ap.add_argument("--out", type=Path, default=DEFAULT_RESULTS, help="Markdown results (default %(default)s)")
     ap.add_argument("--json", type=Path, default=None, help="also write every scene's record here")
+    ap.add_argument("--prior", default=None, help="the case's [prior] kind (default: none stated, the solver's "
+                    "default uniform-area); uniform-range matches the truths of settings a and b")
     a = ap.parse_args(argv)
     settings = [s.strip() for s in a.settings.split(",") if s.strip()]
     bad = [s for s in settings if s not in SETTINGS]
@@ -355,7 +362,7 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     commit, bc_sigma = solver_version(), case_bc_sigma()
     records, truths = run(settings, sigmas, a.n, a.samples, a.seed, a.jobs,
-                          log=lambda m: print(m, file=sys.stderr, flush=True))
+                          log=lambda m: print(m, file=sys.stderr, flush=True), prior=a.prior)
     text = markdown(records, command.strip(), a.samples, a.seed, time.perf_counter() - t0, commit, bc_sigma)
     print(text)
     write_atomic(a.out, text)

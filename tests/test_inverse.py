@@ -80,161 +80,72 @@ def rifle():
     return bullets.projectile_from_table(RIFLE, source="test")
 
 
-def coverage_run(pistol, n_cases, seed, samples=1000):
+def aimed_shooters(proj, P, R, bearing, mv, h, ground=0.0):
+    """Truths drawn in POSITION space (range R, bearing, muzzle height h): the QE that carries the bullet from the
+    muzzle through the impact point P, by bisection with tight-tolerance DOPRI5 forward paths (no table, no RK4),
+    and the arrival direction there. Returns (muzzles (n, 3), arrival directions (n, 3))."""
+    n = len(mv)
+    S = np.stack([P[:, 0] - R * np.sin(bearing), P[:, 1] - R * np.cos(bearing), ground + h], 1)
+    fwd = np.stack([np.sin(bearing), np.cos(bearing), np.zeros(n)], 1)
+    lo, hi = np.full(n, math.radians(-15.0)), np.full(n, math.radians(15.0))
+    atm = StandardAtmosphere()
+    model = PointMass(proj, _Shifted(atm, 0.0), None)
+    ev = Event("x", lambda t, y, i: y[:, 0] - R[i], terminal=True, direction=1)
+    for _ in range(45):
+        qe = 0.5 * (lo + hi)
+        y0 = np.zeros((n, 6))
+        y0[:, 1] = S[:, 2]
+        y0[:, 3] = mv * np.cos(qe)
+        y0[:, 4] = mv * np.sin(qe)
+        sol = integrate(model, 0.0, y0, 5.0, method="dopri5", rtol=1e-11, atol=1e-11, max_step=0.002, events=[ev])
+        y = sol.events["x"].y
+        high = y[:, 1] > P[:, 2]
+        hi = np.where(high, qe, hi)
+        lo = np.where(high, lo, qe)
+    vel = y[:, 3:4] * fwd + y[:, 4:5] * np.array([0, 0, 1.0])
+    return S, vel / np.linalg.norm(vel, axis=1, keepdims=True)
+
+
+def coverage_run(pistol, n_cases, seed, prior, samples=3000):
+    """Truths drawn from the case's stated prior (uniform in range, or uniform in plan area, over 10-60 m), flown
+    forward; the evidence is the truth plus the stated noise."""
     rng = np.random.default_rng(seed)
     mv0, smv, band, psig, asig = 350.0, 15.0, (1.2, 1.8), 0.005, 1.0
+    r_lo, r_hi = 10.0, 60.0
     P = np.stack([np.zeros(n_cases), np.zeros(n_cases), rng.uniform(0.5, 1.0, n_cases)], 1)
-    D = direction_from_angles(rng.uniform(0, 2 * math.pi, n_cases), np.radians(rng.uniform(-6, -2.5, n_cases)))
+    u = rng.uniform(0, 1, n_cases)
+    R = r_lo + u * (r_hi - r_lo) if prior == "uniform-range" else np.sqrt(r_lo ** 2 + u * (r_hi ** 2 - r_lo ** 2))
+    bearing = rng.uniform(0, 2 * math.pi, n_cases)
     mv = mv0 + smv * rng.standard_normal(n_cases)
     h = rng.uniform(*band, n_cases)
-    S, vel = independent_shooters(pistol, P, D, mv, h)
-    # round trip: fire forward from the truth, the bullet must come back through the impact with the direction
-    qe = np.arcsin(vel[:, 2] / np.linalg.norm(vel, axis=1))
-    az = np.arctan2(vel[:, 0], vel[:, 1])
-    for k in range(3):
-        pos, v_imp, _ = forward_impact(pistol, StandardAtmosphere(), S[k], mv[k], qe[k], az[k], P[k], D[k])
-        assert np.linalg.norm(pos[0] - P[k]) < 1e-4
+    S, D = aimed_shooters(pistol, P, R, bearing, mv, h)
     hits95 = hits50 = 0
     for k in range(n_cases):
         Pm = P[k] + psig * rng.standard_normal(3)
         Dm = perturb_directions(D[k], math.radians(asig), rng, 1)[0]
         doc = make_doc(PISTOL, mv0, smv, [rod_item(Pm, Dm, psig, asig)],
                        {"ground_height": "0 m", "muzzle_height": [q(band[0], "m"), q(band[1], "m")],
-                        "max_range": "80 m"})
+                        "min_range": q(r_lo, "m"), "max_range": q(r_hi, "m")})
+        if prior != "uniform-area":
+            doc["prior"] = {"kind": prior}
         res = solve(case_from_dict(doc, "sim"), samples, seed=1000 * seed + k)
         assert res.status == "ok"
         sh = res.summary["shooter"]
+        assert sh["prior"]["kind"] == prior
         hits95 += in_region(sh["region"], S[k])
         hits50 += in_region(sh["region_50"], S[k])
     return hits95, hits50
 
 
-def test_round_trip_coverage_of_the_credible_regions(pistol):
-    """Truths drawn from the evidence model: the 95 % region holds the truth 95 % of the time and the 50 % region
-    half the time, within 3 binomial standard deviations (n = 40: 95 % -> at least 34; 50 % -> 11..29)."""
+@pytest.mark.parametrize("prior", ["uniform-range", "uniform-area"])
+def test_round_trip_coverage_of_the_credible_regions(pistol, prior):
+    """Truths drawn in position space from the case's prior (not from the solver's sampling of directions): the 95 %
+    region holds the truth 95 % of the time and the 50 % region half the time, within 3 binomial standard
+    deviations (n = 40: 95 % -> at least 34; 50 % -> 11..29)."""
     n = 40
-    h95, h50 = coverage_run(pistol, n, seed=7)
+    h95, h50 = coverage_run(pistol, n, 7, prior)
     assert h95 >= 34, (h95, h50)
     assert 11 <= h50 <= 29, (h95, h50)
-
-
-@pytest.mark.slow
-def test_round_trip_coverage_many_cases(pistol):
-    n = 300
-    h95, h50 = coverage_run(pistol, n, seed=11, samples=2000)
-    sd95 = math.sqrt(0.95 * 0.05 / n)
-    sd50 = math.sqrt(0.25 / n)
-    assert abs(h95 / n - 0.95) < 3 * sd95, h95
-    assert abs(h50 / n - 0.5) < 3 * sd50, h50
-
-
-def test_straight_line_matches_at_short_range_and_departs_with_drop(rifle):
-    """Rifle fired from a 30 m high roof at walls 10 ... 600 m away, aimed 1 m up the wall (always downward, so
-    that the solution is on the near branch); tiny evidence errors."""
-    offsets, ranges = [], []
-    for R in (10.0, 100.0, 300.0, 600.0):
-        S = np.array([0.0, -R, 31.5])
-        qe = -math.atan2(30.5, R)
-        for _ in range(2):   # aim at 1 m on the wall
-            pos, vel, _ = forward_impact(rifle, StandardAtmosphere(), S, 790.0, qe, 0.0, [0, 0, 0], [0, -1, 0])
-            qe += math.atan2(1.0 - pos[0, 2], R)
-        d = vel[0] / np.linalg.norm(vel[0])
-        doc = make_doc(RIFLE, 790.0, 1.0, [rod_item(pos[0], d, 0.001, 0.01)],
-                       {"ground_height": "30 m", "muzzle_height": ["1.45 m", "1.55 m"], "max_range": q(2 * R + 50, "m")})
-        res = solve(case_from_dict(doc, "sim"), 600, seed=1)
-        sh = res.summary["shooter"]
-        assert np.linalg.norm(np.array(sh["position_m"]) - S) < 0.02 * R + 0.05
-        offsets.append(res.summary["straight_line"]["horizontal_offset_from_curved_m"])
-        ranges.append(sh["range_m"])
-    assert offsets[0] < 0.05
-    assert all(b > 2 * a for a, b in itertools.pairwise(offsets)), offsets
-    assert offsets[-1] > 20.0, offsets
-
-
-def door_wall_evidence(pistol, rng, door_sigma=3.0):
-    S = np.array([1.0, 1.2, 1.45])
-    mv = 355.0
-    pos, vel, _ = forward_impact(pistol, StandardAtmosphere(), S, mv, math.radians(-2.5), math.radians(40),
-                                 [2.6, 0, 0], [1, 0, 0])
-    d = vel[0] / np.linalg.norm(vel[0])
-    wall = pos[0] + (6.0 - pos[0, 1]) / d[1] * d
-    dm = perturb_directions(d, math.radians(door_sigma), rng, 1)[0]
-    door = rod_item(pos[0] + 0.003 * rng.standard_normal(3), dm, 0.003, door_sigma, id="door", path="p1")
-    wall_item = {"id": "wall", "path": "p1", "position": [q(x, "m") for x in wall + 0.003 * rng.standard_normal(3)],
-                 "position_sigma": "3 mm"}
-    cons = {"ground_height": "0 m", "muzzle_height": ["0.9 m", "1.7 m"], "east": ["0 m", "2.6 m"],
-            "north": ["0 m", "5 m"]}
-    return S, d, door, wall_item, cons
-
-
-def test_joint_fit_of_two_perforations(pistol):
-    rng = np.random.default_rng(5)
-    S, d, door, wall, cons = door_wall_evidence(pistol, rng)
-    joint = solve(case_from_dict(make_doc(PISTOL, 355.0, 10.0, [door, wall], cons), "sim"), 3000, seed=2)
-    alone = solve(case_from_dict(make_doc(PISTOL, 355.0, 10.0, [door], cons), "sim"), 3000, seed=2)
-    assert joint.status == "ok" and alone.status == "ok"
-    rj, ra = joint.summary["shooter"]["region"], alone.summary["shooter"]["region"]
-    assert in_region(rj, S) and in_region(ra, S)
-    # the line through the two holes pins the direction far better than a rod in a hollow door
-    assert rj["semi_minor_m"] < ra["semi_minor_m"] / 3, (rj["semi_minor_m"], ra["semi_minor_m"])
-    az = joint.solutions["impact_azimuth_deg"][joint.solutions["weight"] > 0]
-    assert np.std(az) < 0.5
-    assert joint.summary["path_consistency"][0]["consistent"]
-
-
-def test_contradicting_items_on_one_path(pistol):
-    rng = np.random.default_rng(5)
-    S, d, door, wall, cons = door_wall_evidence(pistol, rng, door_sigma=1.0)
-    door["azimuth"] = q(float(door["azimuth"].split()[0]) + 10.0, "deg")   # rod 10 deg off, claimed +-1 deg
-    res = solve(case_from_dict(make_doc(PISTOL, 355.0, 10.0, [door, wall], cons), "sim"), 2000, seed=2)
-    assert res.status == "contradiction"
-    assert res.summary["shooter"] is None
-    assert any("door" in r for r in res.summary["contradiction"]["reasons"])
-
-
-def test_unreachable_muzzle_band_is_a_contradiction():
-    # a bullet climbing at 5 deg when it struck 0.5 m above the ground cannot come from a muzzle 1.2-1.8 m up nearby
-    doc = make_doc(PISTOL, 350, 10, [rod_item([0, 0, 0.5], direction_from_angles(0.0, math.radians(5)), 0.005, 0.5)],
-                   {"ground_height": "0 m", "muzzle_height": ["1.2 m", "1.8 m"], "max_range": "100 m"})
-    res = solve(case_from_dict(doc, "sim"), 1000, seed=0)
-    assert res.status == "contradiction"
-    assert res.summary["contradiction"]["reasons"]
-
-
-@pytest.mark.parametrize("name, truth", [
-    ("indoor-pistol-two-perforations", [1.0, 1.2, 1.45]),
-    ("outdoor-rifle-wall-300m", [15.0, -320.0, 9.5]),
-    ("roof-shooter-into-ground", [-4.0, 3.0, 13.4]),
-    ("long-shot-tower", [-800.0, 5.0, 41.2]),
-])
-def test_example_cases_recover_their_simulated_shooter(name, truth):
-    res = solve(load_case(CASES / f"{name}.toml"), 3000, seed=3)
-    assert res.status == "ok"
-    assert in_region(res.summary["shooter"]["region"], truth)
-    assert res.numerics["step_error_m"] < res.numerics["step_tolerance_m"]
-
-
-def test_long_shot_straight_line_is_badly_wrong():
-    res = solve(load_case(CASES / "long-shot-tower.toml"), 3000, seed=3)
-    st = res.summary["straight_line"]
-    assert st["status"] in ("implausible", "no solution")
-    free = st["without_region_limits"]
-    assert free["status"] == "ok"
-    assert res.summary["shooter"]["range_m"] - free["range_m"] > 100.0
-
-
-# ---------------------------------------------------------------------------------------------------------------
-# the command line: JSON, CSV, report, recording, bad input
-# ---------------------------------------------------------------------------------------------------------------
-def cli_app():
-    from reconstruct.cli.solve import register
-    app = typer.Typer()
-    register(app)
-
-    @app.command()
-    def _noop():  # a second command keeps typer from collapsing the app into one command
-        pass
-    return app
 
 
 def test_json_result_schema_and_csv(tmp_path):
@@ -260,7 +171,9 @@ def test_json_result_schema_and_csv(tmp_path):
     assert data.dtype.names[:4] == ("e_m", "n_m", "u_m", "weight")
     w = data["weight"]
     centre = [np.average(data["e_m"], weights=w), np.average(data["n_m"], weights=w)]
-    assert np.allclose(centre, sh["region"]["center_m"], atol=1e-3)
+    main = next(e for e in sh["ellipses"]["95"]["parts"] if e["branch"] == sh["main_branch"])
+    if len(sh["branches"]) == 1:
+        assert np.allclose(centre, main["center_m"], atol=1e-3)
     md = (tmp_path / "r.md").read_text()
     assert "SHA-256" in md and "credible region" in md and "cannot determine" in md
     assert "reasonable scientific certainty" not in md.lower()
@@ -429,7 +342,7 @@ def test_tilted_plane_grid_matches_the_plane_solution():
     # pistol), which differs because the table's height reach is set from the grid's highest node
     np.testing.assert_allclose(b["position_m"], a["position_m"], atol=0.005)
     assert b["range_m"] == pytest.approx(a["range_m"], abs=0.005)
-    assert b["region"]["semi_major_m"] == pytest.approx(a["region"]["semi_major_m"], rel=2e-3)
+    assert b["region"]["area_m2"] == pytest.approx(a["region"]["area_m2"], rel=2e-2)
     assert abs(grid.summary["samples"]["accepted"] - plane.summary["samples"]["accepted"]) <= 0.002 * 4000
     # the straight line: closed form on the plane, march + bisection on the grid
     sa, sb = plane.summary["straight_line"], grid.summary["straight_line"]

@@ -75,7 +75,9 @@ from reconstruct.inverse.weights import K_HAT_GOOD, effective_size, log_jacobian
 LEVELS = (0.5, 0.95)
 DEFAULT_SAMPLES = 20000
 DEFAULT_MAX_RANGE = 3000.0   # m, farthest shooter considered when no max_range is stated
-MIN_EFFECTIVE = 20           # fewer effective samples than this: no region can be stated
+MIN_EFFECTIVE = 100          # fewer effective samples than this: the result says its regions are coarse
+MIN_EFFECTIVE_HARD = 5       # fewer than this: no region can be stated at all
+MIN_ACCEPTED = 5             # fewer accepted solutions than this (or 1e-3 of the samples): a contradiction
 HALF_DEGREE = math.radians(0.5)  # default spacing of the predictor table in elevation
 CONSISTENCY_P = 1e-3         # items on one path disagreeing with p below this is a contradiction
 
@@ -332,8 +334,9 @@ class _Table:
         self.n_paths = th.size
         self.n_steps = sol.n_steps
 
-    def at(self, theta, mv, ds=None):
-        """Interpolate S, Q, T (n, K) at the samples' path angles, muzzle velocities and drag scales."""
+    def at(self, theta, mv, ds=None, cols=None):
+        """Interpolate S, Q, T (n, K) at the samples' path angles, muzzle velocities and drag scales (only at the
+        v_imp nodes ``cols`` (n, c) when given: (n, c) each)."""
         u = np.clip((theta - self.th[0]) / (self.th[1] - self.th[0]), 0, self.th.size - 1 - 1e-9)
         i = u.astype(int)
         f = (u - i)[:, None]
@@ -346,8 +349,13 @@ class _Table:
         for a in range(jm.shape[1]):
             for b in range(jd.shape[1]):
                 w = (wm[:, a] * wd[:, b])[:, None, None]
-                lo = lo + w * A[i, :, jm[:, a], jd[:, b]]
-                hi = hi + w * A[i + 1, :, jm[:, a], jd[:, b]]
+                if cols is None:
+                    lo = lo + w * A[i, :, jm[:, a], jd[:, b]]
+                    hi = hi + w * A[i + 1, :, jm[:, a], jd[:, b]]
+                else:
+                    ii, ma, db = i[:, None], jm[:, a, None], jd[:, b, None]
+                    lo = lo + w * A[ii, cols, ma, db]
+                    hi = hi + w * A[ii + 1, cols, ma, db]
         r = lo + f[:, :, None] * (hi - lo)
         out = [r[:, :, 0], r[:, :, 1], r[:, :, 2]]
         return out
@@ -401,12 +409,13 @@ def _cubic_root(lr, F, j, lo_val):
     return lr[j] + t * (lr[j + 1] - lr[j])
 
 
-def _root_function(case, S_, table, rows):
-    """F (n, K) = muzzle height above ground - sampled muzzle height on the table's nodes, and E, N, U, T there."""
+def _root_function(case, S_, table, rows, cols=None):
+    """F (n, K) = muzzle height above ground - sampled muzzle height on the table's nodes (or on the nodes ``cols``
+    (n, c) only), and E, N, U, T there."""
     g = case.constraints
     th, az, P, mv, h = S_["pa"][rows], S_["az"][rows], S_["P"][rows], S_["mv"][rows], S_["h"][rows]
     ds = S_.get("ds")
-    Sx, Qx, Tx = table.at(th, mv, None if ds is None else ds[rows])
+    Sx, Qx, Tx = table.at(th, mv, None if ds is None else ds[rows], cols=cols)
     ct, st = np.cos(th)[:, None], np.sin(th)[:, None]
     x = -Sx * ct - Qx * st
     y = -Sx * st + Qx * ct
@@ -462,26 +471,26 @@ def _root_jacobian(case, S_, table, sub, lr_sub):
     """dR/dpsi along the curve of roots (muzzle at the sampled height) at each root: R the horizontal range back to the
     muzzle, psi the arrival path angle; from the table, implicitly (dR/dpsi = R_psi - R_lr F_psi / F_lr)."""
     P = S_["P"][sub]
-    F0, E0, N0, _, _ = _root_function(case, S_, table, sub)
-    eps = 0.25 * float(table.th[1] - table.th[0]) if table.th.size > 1 else 1e-4
-    pa = S_["pa"][sub]
-    lo_, hi_ = float(table.th[0]), float(table.th[-1])
-    pp, pm = np.minimum(pa + eps, hi_), np.maximum(pa - eps, lo_)
-    Fp, Ep, Np, _, _ = _root_function(case, {**S_, "pa": _with(S_["pa"], sub, pp)}, table, sub)
-    Fm, Em, Nm, _, _ = _root_function(case, {**S_, "pa": _with(S_["pa"], sub, pm)}, table, sub)
     h = table.lr[1] - table.lr[0]
     u = np.clip((lr_sub - table.lr[0]) / h, 0, table.lr.size - 1 - 1e-9)
     j = u.astype(int)
     fr = u - j
-    r = np.arange(sub.size)
+    cols = np.stack([j, j + 1], 1)
+    F0, E0, N0, _, _ = _root_function(case, S_, table, sub, cols)
+    eps = 0.25 * float(table.th[1] - table.th[0]) if table.th.size > 1 else 1e-4
+    pa = S_["pa"][sub]
+    lo_, hi_ = float(table.th[0]), float(table.th[-1])
+    pp, pm = np.minimum(pa + eps, hi_), np.maximum(pa - eps, lo_)
+    Fp, Ep, Np, _, _ = _root_function(case, {**S_, "pa": _with(S_["pa"], sub, pp)}, table, sub, cols)
+    Fm, Em, Nm, _, _ = _root_function(case, {**S_, "pa": _with(S_["pa"], sub, pm)}, table, sub, cols)
     R = lambda E, N: np.hypot(E - P[:, 0:1], N - P[:, 1:2])  # noqa: E731
-    at = lambda A: A[r, j] + fr * (A[r, j + 1] - A[r, j])    # noqa: E731
+    at = lambda A: A[:, 0] + fr * (A[:, 1] - A[:, 0])    # noqa: E731
     R0 = R(E0, N0)
     dpsi = np.maximum(pp - pm, 1e-12)
     F_psi = (at(Fp) - at(Fm)) / dpsi
     R_psi = (at(R(Ep, Np)) - at(R(Em, Nm))) / dpsi
-    F_lr = (F0[r, j + 1] - F0[r, j]) / h
-    R_lr = (R0[r, j + 1] - R0[r, j]) / h
+    F_lr = (F0[:, 1] - F0[:, 0]) / h
+    R_lr = (R0[:, 1] - R0[:, 0]) / h
     with np.errstate(divide="ignore", invalid="ignore"):
         return R_psi - R_lr * F_psi / F_lr
 
@@ -820,9 +829,20 @@ def _solve(case: Case, samples: int | None = None, seed: int | None = None, *, d
     if rows.size == 0 or not (w > 0).any():
         why = _why_empty(case, S_, sol, n)
         reasons.append(why)
-    elif ess < MIN_EFFECTIVE or (w > 0).sum() < 1e-3 * n:
-        reasons.append(f"the constraints hold for only {ess:.1f} effective samples of {n}: the evidence and the "
-                       "constraints hold together only in the far tails of the stated uncertainties")
+    elif (w > 0).sum() < max(MIN_ACCEPTED, 1e-3 * n) or ess < MIN_EFFECTIVE_HARD:
+        reasons.append(f"the constraints hold for only {int((w > 0).sum())} of {n} samples ({ess:.1f} effective): "
+                       "the evidence and the constraints hold together only in the far tails of the stated "
+                       "uncertainties")
+    diagnostics = []
+    if not reasons and ess < MIN_EFFECTIVE:
+        diagnostics.append(f"few effective samples ({ess:.0f} of {n} drawn): the regions and intervals are coarse; "
+                           f"run again with more samples (e.g. --samples {int(n * min(50, math.ceil(4 * MIN_EFFECTIVE / max(ess, 1.0))))})")
+    if not reasons and numerics.get("pareto_k") is not None and numerics["pareto_k"] > K_HAT_GOOD:
+        diagnostics.append(f"the importance weights have a heavy tail (Pareto k-hat {numerics['pareto_k']:.2f} > "
+                           f"{K_HAT_GOOD}): a few solutions carry much of the weight (usually near the flat-fire "
+                           "fold); the answer is less reliable than its effective sample size suggests: run again "
+                           "with more samples")
+    numerics["diagnostics"] = diagnostics
     status = "contradiction" if reasons else "ok"
     summary = {"status": status, "case": {"id": case.id, "title": case.title, "file": case.source},
                "projectile": {"name": case.projectile.name, "id": case.projectile.id, "drag": case.projectile.drag.label,
@@ -1185,7 +1205,7 @@ def _summarize_straight(st, shooter, n_drawn=None, nested=False):
     pos = [float(np.average(st[k][m], weights=w[m])) for k in ("e_m", "n_m", "u_m")]
     xy = np.stack([st["e_m"], st["n_m"]], 1)[m]
     status = "ok"
-    if frac < 0.01 or ess < MIN_EFFECTIVE:
+    if frac < 0.01 or ess < MIN_EFFECTIVE_HARD:
         status = "implausible"
         out["note"] = (f"only {100 * frac:.2f} % of the evidence samples let a straight line meet the constraints: it "
                        "needs the measurements to be wrong by far more than their stated uncertainty")
@@ -1500,10 +1520,11 @@ def refine(res: SolveResult, model: str = "mpm", *, candidates: int | None = Non
 
     mean_dpos = np.average(dpos, axis=0, weights=wg)
     pos_ref = (np.array(sh["position_m"]) + mean_dpos).tolist()
-    region = dict(sh["region"])
-    region["center_m"] = (np.array(region["center_m"]) + mean_dpos[:2]).tolist()
-    region.pop("parts", None)
-    region["note"] = "the point-mass 95 % region moved by the mean change of the refined candidates"
+    region = {"level": 0.95, "area_m2": sh["region"]["area_m2"],
+              "parts": [{**p, "polygon_m": (np.asarray(p["polygon_m"]) + mean_dpos[:2]).round(3).tolist(),
+                         **({"holes_m": [(np.asarray(h) + mean_dpos[:2]).round(3).tolist() for h in p["holes_m"]]}
+                            if "holes_m" in p else {})} for p in sh["region"]["parts"]],
+              "note": "the point-mass 95 % region moved by the mean change of the refined candidates"}
     med = lambda key: float(weighted_quantile(key, wg, 0.5))  # noqa: E731
     shooter = {"position_m": pos_ref,
                "range_m": sh["range_m"] + med(np.hypot(out_pos[good, 0] - P[good, 0], out_pos[good, 1] - P[good, 1])

@@ -6,7 +6,7 @@ Entity paths (scene frame ENU, metres, z up):
   scene/evidence/<id>/surface    outline of the struck surface (ellipse items)
   scene/candidates/cNNN          candidate trajectories (line strips coloured by weight: blue low -> red high)
   scene/shooter/cloud            muzzle positions (accepted solutions, coloured by weight)
-  scene/shooter/best             the best estimate        scene/shooter/region_50, region_95   plan-view ellipses
+  scene/shooter/best             the best estimate        scene/shooter/region_50, region_95   plan-view HPD polygons
   scene/best/path, scene/best/bullet   the best trajectory (bullet on the timeline)
   scene/straight_line/path, scene/straight_line/shooter   the straight-line estimate
   plots/speed_mps, plots/mach, plots/height_m            the best trajectory against flight_time
@@ -36,7 +36,7 @@ def _colors(w):
 
 def write_case_recording(path, res, report_text: str | None = None, provenance: dict | None = None,
                          n_candidates: int = 200, n_cloud: int = 5000, seed: int = 0, *, atomic: bool = True) -> None:
-    from reconstruct.inverse import ellipse_outline, trace  # deferred: heavy (scipy)
+    from reconstruct.inverse import outline, trace  # deferred: heavy (scipy)
 
     with recording_for(path, atomic) as (rr, rec):
         rec.log("scene", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
@@ -69,10 +69,17 @@ def write_case_recording(path, res, report_text: str | None = None, provenance: 
                     static=True)
             rec.log("scene/shooter/best", rr.Points3D([sh["position_m"]], radii=[0.05 + 0.02 * scale], labels=["best"],
                                                       colors=[[255, 255, 0, 255]]), static=True)
+            masses = "\n".join(f"- branch {b['branch']}: {100 * b['mass']:.1f} % of the posterior, range "
+                                f"{b['range_m']['95'][0]:.1f}-{b['range_m']['95'][1]:.1f} m (95 %)" for b in sh["branches"])
+            rec.log("scene/shooter/posterior", rr.TextDocument(
+                f"**prior**: {sh['prior']['meaning']}\n\n**headline**: {sh['headline']['kind']} ({sh['headline']['method']})"
+                f"\n\n**branches**\n{masses}\n\n95 % region {sh['region']['area_m2']:.1f} m², 50 % region "
+                f"{sh['region_50']['area_m2']:.1f} m² (highest posterior density)", media_type=rr.MediaType.MARKDOWN),
+                    static=True)
             for key, lvl in (("region_95", sh["region"]), ("region_50", sh["region_50"])):
                 strips = []
                 for part in lvl["parts"]:
-                    xy = ellipse_outline(part)
+                    xy = outline(part)
                     z = np.full((xy.shape[0], 1), np.average(sol["u_m"][acc], weights=w[acc]))
                     strips.append(np.hstack([xy, z]))
                 rec.log(f"scene/shooter/{key}", rr.LineStrips3D(strips), static=True)

@@ -517,17 +517,18 @@ def _from_inverse_result(inv, case, res) -> SolveResult:
     sh = js["shooter"]
     iv = sh["intervals"]
     reg = sh["region"]
-    main = next(p for p in reg["parts"] if p["branch"] == sh["main_branch"])
-    C = np.asarray(main["covariance_m2"])
-    half = np.sqrt(np.diag(C) * main["mahalanobis2"])
+    outlines = [inv.outline(p) for p in reg["parts"]]
+    verts = np.concatenate(outlines) if outlines else np.full((1, 2), np.nan)
+    lo_en, hi_en = verts.min(axis=0), verts.max(axis=0)     # the 95 % region's extent in east and north
     pos = np.asarray(sh["position_m"], float)
 
     def iv_row(name, key, spec):
         i = iv[key]
-        return (name, _fmt(i["median"], spec), _fmt(i["95"][0], spec), _fmt(i["95"][1], spec))
+        head = pos[2] if key == "u_m" else sh.get(key, i["median"])   # the headline point (one point)
+        return (name, _fmt(head, spec), _fmt(i["95"][0], spec), _fmt(i["95"][1], spec))
 
-    rows = [("east (m)", _fmt(pos[0]), _fmt(main["center_m"][0] - half[0]), _fmt(main["center_m"][0] + half[0])),
-            ("north (m)", _fmt(pos[1]), _fmt(main["center_m"][1] - half[1]), _fmt(main["center_m"][1] + half[1])),
+    rows = [("east (m)", _fmt(pos[0]), _fmt(lo_en[0]), _fmt(hi_en[0])),
+            ("north (m)", _fmt(pos[1]), _fmt(lo_en[1]), _fmt(hi_en[1])),
             iv_row("up (m)", "u_m", ".2f"),
             iv_row("range (m)", "range_m", ".1f"),
             iv_row("muzzle height (m)", "muzzle_height_m", ".2f"),
@@ -535,8 +536,8 @@ def _from_inverse_result(inv, case, res) -> SolveResult:
             iv_row("azimuth of fire (deg)", "azimuth_deg", ".2f"),
             iv_row("time of flight (s)", "time_of_flight_s", ".3f"),
             iv_row("impact speed (m/s)", "impact_speed_mps", ".0f"),
-            ("95% region (m)", f"{reg['semi_major_m']:.1f} x {reg['semi_minor_m']:.1f}",
-             f"axis {reg['major_axis_azimuth_deg']:.0f} deg", "")]
+            ("95% region (m²)", f"{reg['area_m2']:.1f}", f"{len(reg['parts'])} part(s)", "HPD"),
+            ("prior", sh["prior"]["kind"], "stated" if sh["prior"]["stated_in_case"] else "default", "")]
     if len(sh.get("branches", [])) > 1:
         rows.append(("branches", ", ".join(f"{b['mass']:.0%} at {b['range_m']['median']:.0f} m"
                                           for b in sh["branches"]), "", ""))
@@ -550,7 +551,6 @@ def _from_inverse_result(inv, case, res) -> SolveResult:
     w = np.asarray(sol["weight"], float)
     ok = w > 0
     samples = np.stack([sol["e_m"][ok], sol["n_m"][ok], sol["u_m"][ok]], 1)
-    outlines = [inv.ellipse_outline(p) for p in reg["parts"]] if hasattr(inv, "ellipse_outline") else []
     paths = candidate_paths(inv, res, w)
     return SolveResult(rows, reg.get("level"), samples, w[ok], pos, st, paths, ev, ids, solver="reconstruct.inverse",
                        notes=notes, raw=res, case=case, json=js, region_outlines=outlines)
