@@ -69,7 +69,7 @@ from reconstruct.flight.solvers.six_dof import SixDof
 from reconstruct.inputs.scene import direction_from_angles
 from reconstruct.flight.solvers.six_dof import auto_dt
 from reconstruct.inverse.regions import (ellipse_outline, ellipse_region, hpd_regions, in_ellipse, in_region,  # noqa: F401
-                                         outline)
+                                         outline, range_modes)
 from reconstruct.inverse.weights import K_HAT_GOOD, effective_size, log_jacobian, psis, weighted_quantile
 
 LEVELS = (0.5, 0.95)
@@ -469,30 +469,48 @@ def _find_roots(case, S_, table, rows_all=None, chunk=20000, max_roots=2):
 
 def _root_jacobian(case, S_, table, sub, lr_sub):
     """dR/dpsi along the curve of roots (muzzle at the sampled height) at each root: R the horizontal range back to the
-    muzzle, psi the arrival path angle; from the table, implicitly (dR/dpsi = R_psi - R_lr F_psi / F_lr)."""
-    P = S_["P"][sub]
+    muzzle, psi the arrival path angle; implicitly, dR/dpsi = R_psi - R_lr F_psi / F_lr.
+
+    The table holds the distance back along the initial line S and the drop off it Q; the muzzle is that (S, Q)
+    rotated by psi, x = -S cos psi - Q sin psi (along the azimuth, negative: behind the impact), y = -S sin psi +
+    Q cos psi (up). The rotation is differentiated exactly; only the weak dependence of S and Q on psi (gravity's
+    angle to the line) comes from differences across the table's angle nodes."""
+    th, az, P = S_["pa"][sub], S_["az"][sub], S_["P"][sub]
+    mv = S_["mv"][sub]
+    ds = None if S_.get("ds") is None else S_["ds"][sub]
     h = table.lr[1] - table.lr[0]
     u = np.clip((lr_sub - table.lr[0]) / h, 0, table.lr.size - 1 - 1e-9)
     j = u.astype(int)
     fr = u - j
     cols = np.stack([j, j + 1], 1)
-    F0, E0, N0, _, _ = _root_function(case, S_, table, sub, cols)
-    eps = 0.25 * float(table.th[1] - table.th[0]) if table.th.size > 1 else 1e-4
-    pa = S_["pa"][sub]
-    lo_, hi_ = float(table.th[0]), float(table.th[-1])
-    pp, pm = np.minimum(pa + eps, hi_), np.maximum(pa - eps, lo_)
-    Fp, Ep, Np, _, _ = _root_function(case, {**S_, "pa": _with(S_["pa"], sub, pp)}, table, sub, cols)
-    Fm, Em, Nm, _, _ = _root_function(case, {**S_, "pa": _with(S_["pa"], sub, pm)}, table, sub, cols)
-    R = lambda E, N: np.hypot(E - P[:, 0:1], N - P[:, 1:2])  # noqa: E731
     at = lambda A: A[:, 0] + fr * (A[:, 1] - A[:, 0])    # noqa: E731
-    R0 = R(E0, N0)
+    Sx, Qx, _ = table.at(th, mv, ds, cols=cols)
+    S0, Q0 = at(Sx), at(Qx)
+    S_lr, Q_lr = (Sx[:, 1] - Sx[:, 0]) / h, (Qx[:, 1] - Qx[:, 0]) / h
+    eps = 0.5 * float(table.th[1] - table.th[0]) if table.th.size > 1 else 1e-4
+    lo_, hi_ = float(table.th[0]), float(table.th[-1])
+    pp, pm = np.minimum(th + eps, hi_), np.maximum(th - eps, lo_)
+    Sp, Qp, _ = table.at(pp, mv, ds, cols=cols)
+    Sm, Qm, _ = table.at(pm, mv, ds, cols=cols)
     dpsi = np.maximum(pp - pm, 1e-12)
-    F_psi = (at(Fp) - at(Fm)) / dpsi
-    R_psi = (at(R(Ep, Np)) - at(R(Em, Nm))) / dpsi
-    F_lr = (F0[:, 1] - F0[:, 0]) / h
-    R_lr = (R0[:, 1] - R0[:, 0]) / h
+    S_psi, Q_psi = (at(Sp) - at(Sm)) / dpsi, (at(Qp) - at(Qm)) / dpsi
+    c, s = np.cos(th), np.sin(th)
+    x = -S0 * c - Q0 * s
+    x_psi = -S_psi * c + S0 * s - Q_psi * s - Q0 * c
+    y_psi = -S_psi * s - S0 * c + Q_psi * c - Q0 * s
+    x_lr = -S_lr * c - Q_lr * s
+    y_lr = -S_lr * s + Q_lr * c
+    # slope of the ground along the line of fire at the muzzle (central difference over 0.5 m)
+    g = case.constraints
+    E, N = P[:, 0] + x * np.sin(az), P[:, 1] + x * np.cos(az)
+    dE, dN = 0.25 * np.sin(az), 0.25 * np.cos(az)
+    G_x = (g.ground(E + dE, N + dN) - g.ground(E - dE, N - dN)) / 0.5
+    G_x = np.nan_to_num(G_x)
+    F_psi = y_psi - G_x * x_psi
+    F_lr = y_lr - G_x * x_lr
+    # R = -x (the muzzle is behind the impact)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return R_psi - R_lr * F_psi / F_lr
+        return -x_psi + x_lr * F_psi / F_lr
 
 
 def _with(a, idx, values):
@@ -817,6 +835,10 @@ def _solve(case: Case, samples: int | None = None, seed: int | None = None, *, d
         lw, k_hat = psis(sol["logw"])
         sol["weight"] = np.where(np.isfinite(lw), np.exp(lw), 0.0)
     numerics["pareto_k"] = None if not math.isfinite(k_hat) else float(k_hat)
+    if sol:
+        # branches = the separate modes of the posterior in range (near / far), not the backward solve's root order
+        sol["root"] = sol["branch"]
+        sol["branch"] = range_modes(sol["range_m"], sol["weight"])
 
     # 4. straight line from the same samples
     prog("straight-line estimate", 0.0)
@@ -1084,6 +1106,24 @@ def _admissible(case):
     return ok
 
 
+def _clip_plan(case):
+    """Move plan points onto the region limits: radially into the range annulus about the first impact, then into the
+    east/north box (for polygon vertices a contour put up to half a grid cell outside)."""
+    cons = case.constraints
+    P0 = case.path_items()[0].position[:2]
+
+    def clip(xy):
+        d = xy - P0
+        r = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-12)
+        rc = np.clip(r, cons.min_range or 0.0, cons.max_range or np.inf)
+        out = P0 + d * (rc / r)[:, None]
+        for k, lim in enumerate((cons.east, cons.north)):
+            if lim is not None:
+                out[:, k] = np.clip(out[:, k], lim[0], lim[1])
+        return out
+    return clip
+
+
 def _branch_masses(sol, w):
     m = w > 0
     wt = w.sum()
@@ -1103,7 +1143,8 @@ def _prior_sensitivity(case, sol, w, origin) -> list[dict]:
             out.append({"prior": alt.kind, "status": "no solution has prior mass"})
             continue
         wa = np.where(fin, w * np.exp(d - d[fin].max()), 0.0)
-        reg = hpd_regions(sol["e_m"], sol["n_m"], wa, sol["branch"], (0.95,), origin, _admissible(case))[0.95]
+        reg = hpd_regions(sol["e_m"], sol["n_m"], wa, sol["branch"], (0.95,), origin, _admissible(case),
+                          _clip_plan(case))[0.95]
         out.append({"prior": alt.kind, "meaning": alt.describe(), "region_95_area_m2": reg["area_m2"],
                     "range_m": _intervals(sol["range_m"], wa), "branch_masses": _branch_masses(sol, wa),
                     "effective_samples": effective_size(wa)})
@@ -1138,7 +1179,8 @@ def _summarize(case, sol, w):
     cand = np.nonzero(mb)[0]
     dist = np.linalg.norm(np.stack([sol["e_m"][cand], sol["n_m"][cand], sol["u_m"][cand]], 1) - pos, axis=1)
     best = int(cand[np.argmin(dist)])
-    regions = hpd_regions(sol["e_m"], sol["n_m"], w, sol["branch"], LEVELS, origin, _admissible(case))
+    regions = hpd_regions(sol["e_m"], sol["n_m"], w, sol["branch"], LEVELS, origin, _admissible(case),
+                          _clip_plan(case))
     kind = ("highest-posterior-density region in plan view (east, north): the smallest area holding this fraction "
             "of the whole posterior (every branch), as polygons in metres, scene frame")
     for lvl in LEVELS:

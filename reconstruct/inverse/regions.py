@@ -18,7 +18,7 @@ import math
 
 import contourpy
 import numpy as np
-from scipy import ndimage
+from scipy import ndimage, signal
 
 from reconstruct.inverse.weights import effective_size, weighted_quantile
 
@@ -97,9 +97,11 @@ def _area(poly) -> float:
     return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
 
 
-def hpd_regions(e, n, w, branch, levels, origin, admissible=None) -> dict:
+def hpd_regions(e, n, w, branch, levels, origin, admissible=None, clip=None) -> dict:
     """HPD regions at ``levels`` of weighted plan positions (e, n) with branch labels; ``origin`` the first impact
-    (E, N); ``admissible(E, N) -> bool array`` the plan positions the constraints allow. Returns {level: region}."""
+    (E, N); ``admissible(E, N) -> bool array`` the plan positions the constraints allow, ``clip((k, 2)) -> (k, 2)``
+    moves polygon vertices onto the admissible set (the contour runs between grid cells, up to half a cell outside).
+    Returns {level: region}."""
     e, n, w = (np.asarray(a, float) for a in (e, n, w))
     m = (w > 0) & np.isfinite(e) & np.isfinite(n)
     e, n, w, branch = e[m], n[m], w[m] / w[m].sum(), np.asarray(branch)[m]
@@ -161,6 +163,8 @@ def hpd_regions(e, n, w, branch, levels, origin, admissible=None) -> dict:
         parts = []
         for pts, offs in zip(pts_list, offs_list, strict=True):
             rings = [to_plan(pts[offs[k]:offs[k + 1]]) for k in range(len(offs) - 1)]
+            if clip is not None:
+                rings = [clip(ring) for ring in rings]
             outer, holes = rings[0], rings[1:]
             part = {"polygon_m": np.round(outer, 3).tolist()}
             if holes:
@@ -185,3 +189,40 @@ def hpd_regions(e, n, w, branch, levels, origin, admissible=None) -> dict:
                      "bandwidths": [{"log_range": float(k[1]), "bearing_deg": math.degrees(k[2])} for k in kern],
                      "cells": [ns, nph]}
     return out
+
+
+def range_modes(r, w, min_mass=0.02, valley=0.6) -> np.ndarray:
+    """Labels (0 = nearest) of the separate modes of the weighted posterior of the horizontal range: a kernel density
+    over log range (Silverman's bandwidth on the effective size), split at the lowest point between two peaks where
+    that point is below ``valley`` times the lower peak and each side holds at least ``min_mass``. These are the
+    "branches" a reader sees (near and far solutions); the backward solve's root order is not, because which root
+    comes first depends on whether the sampled muzzle is above or below the impact."""
+    r = np.asarray(r, float)
+    w = np.asarray(w, float)
+    lab = np.zeros(r.size, int)
+    m = (w > 0) & np.isfinite(r) & (r > 0)
+    if m.sum() < 10:
+        return lab
+    x, wx = np.log(r[m]), w[m] / w[m].sum()
+    mu = float(np.sum(wx * x))
+    sd = math.sqrt(float(np.sum(wx * (x - mu) ** 2)))
+    q25, q75 = weighted_quantile(x, wx, [0.25, 0.75])
+    spread = min(sd, float(q75 - q25) / 1.34) if q75 > q25 else sd
+    if not spread > 0:
+        return lab
+    hb = 0.9 * spread * max(effective_size(wx), 2.0) ** (-0.2)
+    edges = np.linspace(x.min() - 3 * hb, x.max() + 3 * hb, 513)
+    H, _ = np.histogram(x, bins=edges, weights=wx)
+    D = ndimage.gaussian_filter1d(H, hb / (edges[1] - edges[0]), mode="constant")
+    peaks, _ = signal.find_peaks(np.concatenate([[0.0], D, [0.0]]))
+    peaks = peaks - 1
+    cuts = []
+    cdf = np.cumsum(H)
+    for a, b in zip(peaks[:-1], peaks[1:], strict=True):
+        v = a + int(np.argmin(D[a:b + 1]))
+        left = cdf[v] - (cdf[cuts[-1][1]] if cuts else 0.0)
+        if D[v] < valley * min(D[a], D[b]) and left >= min_mass and 1.0 - cdf[v] >= min_mass:
+            cuts.append((edges[v + 1], v))
+    if cuts:
+        lab[m] = np.searchsorted(np.array([c[0] for c in cuts]), x)
+    return lab
