@@ -148,6 +148,130 @@ def test_round_trip_coverage_of_the_credible_regions(pistol, prior):
     assert 11 <= h50 <= 29, (h95, h50)
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("prior", ["uniform-range", "uniform-area"])
+def test_round_trip_coverage_many_cases(pistol, prior):
+    n = 300
+    h95, h50 = coverage_run(pistol, n, 11, prior, samples=3000)
+    sd95 = math.sqrt(0.95 * 0.05 / n)
+    sd50 = math.sqrt(0.25 / n)
+    assert abs(h95 / n - 0.95) < 3 * sd95, h95
+    assert abs(h50 / n - 0.5) < 3 * sd50, h50
+
+
+def test_straight_line_matches_at_short_range_and_departs_with_drop(rifle):
+    """Rifle fired from a 30 m high roof at walls 10 ... 600 m away, aimed 1 m up the wall (always downward, so
+    that the solution is on the near branch); tiny evidence errors."""
+    offsets, ranges = [], []
+    for R in (10.0, 100.0, 300.0, 600.0):
+        S = np.array([0.0, -R, 31.5])
+        qe = -math.atan2(30.5, R)
+        for _ in range(2):   # aim at 1 m on the wall
+            pos, vel, _ = forward_impact(rifle, StandardAtmosphere(), S, 790.0, qe, 0.0, [0, 0, 0], [0, -1, 0])
+            qe += math.atan2(1.0 - pos[0, 2], R)
+        d = vel[0] / np.linalg.norm(vel[0])
+        doc = make_doc(RIFLE, 790.0, 1.0, [rod_item(pos[0], d, 0.001, 0.01)],
+                       {"ground_height": "30 m", "muzzle_height": ["1.45 m", "1.55 m"], "max_range": q(1.3 * R + 50, "m")})
+        res = solve(case_from_dict(doc, "sim"), 600, seed=1)
+        sh = res.summary["shooter"]
+        assert np.linalg.norm(np.array(sh["position_m"]) - S) < 0.02 * R + 0.05
+        offsets.append(res.summary["straight_line"]["horizontal_offset_from_curved_m"])
+        ranges.append(sh["range_m"])
+    assert offsets[0] < 0.05
+    assert all(b > 2 * a for a, b in itertools.pairwise(offsets)), offsets
+    assert offsets[-1] > 20.0, offsets
+
+
+def door_wall_evidence(pistol, rng, door_sigma=3.0):
+    S = np.array([1.0, 1.2, 1.45])
+    mv = 355.0
+    pos, vel, _ = forward_impact(pistol, StandardAtmosphere(), S, mv, math.radians(-2.5), math.radians(40),
+                                 [2.6, 0, 0], [1, 0, 0])
+    d = vel[0] / np.linalg.norm(vel[0])
+    wall = pos[0] + (6.0 - pos[0, 1]) / d[1] * d
+    dm = perturb_directions(d, math.radians(door_sigma), rng, 1)[0]
+    door = rod_item(pos[0] + 0.003 * rng.standard_normal(3), dm, 0.003, door_sigma, id="door", path="p1")
+    wall_item = {"id": "wall", "path": "p1", "position": [q(x, "m") for x in wall + 0.003 * rng.standard_normal(3)],
+                 "position_sigma": "3 mm"}
+    cons = {"ground_height": "0 m", "muzzle_height": ["0.9 m", "1.7 m"], "east": ["0 m", "2.6 m"],
+            "north": ["0 m", "5 m"]}
+    return S, d, door, wall_item, cons
+
+
+def test_joint_fit_of_two_perforations(pistol):
+    rng = np.random.default_rng(5)
+    S, d, door, wall, cons = door_wall_evidence(pistol, rng)
+    joint = solve(case_from_dict(make_doc(PISTOL, 355.0, 10.0, [door, wall], cons), "sim"), 3000, seed=2)
+    alone = solve(case_from_dict(make_doc(PISTOL, 355.0, 10.0, [door], cons), "sim"), 3000, seed=2)
+    assert joint.status == "ok" and alone.status == "ok"
+    rj, ra = joint.summary["shooter"]["region"], alone.summary["shooter"]["region"]
+    assert in_region(rj, S) and in_region(ra, S)
+    # the line through the two holes pins the direction far better than a rod in a hollow door
+    # (across the line: the semi-minor axes of the main branches' summary ellipses)
+    ej, ea = (next(e for e in r.summary["shooter"]["ellipses"]["95"]["parts"]
+                   if e["branch"] == r.summary["shooter"]["main_branch"]) for r in (joint, alone))
+    assert ej["semi_minor_m"] < ea["semi_minor_m"] / 3, (ej["semi_minor_m"], ea["semi_minor_m"])
+    assert rj["area_m2"] < ra["area_m2"] / 3
+    az = joint.solutions["impact_azimuth_deg"][joint.solutions["weight"] > 0]
+    assert np.std(az) < 0.5
+    assert joint.summary["path_consistency"][0]["consistent"]
+
+
+def test_contradicting_items_on_one_path(pistol):
+    rng = np.random.default_rng(5)
+    S, d, door, wall, cons = door_wall_evidence(pistol, rng, door_sigma=1.0)
+    door["azimuth"] = q(float(door["azimuth"].split()[0]) + 10.0, "deg")   # rod 10 deg off, claimed +-1 deg
+    res = solve(case_from_dict(make_doc(PISTOL, 355.0, 10.0, [door, wall], cons), "sim"), 2000, seed=2)
+    assert res.status == "contradiction"
+    assert res.summary["shooter"] is None
+    assert any("door" in r for r in res.summary["contradiction"]["reasons"])
+
+
+def test_unreachable_muzzle_band_is_a_contradiction():
+    # a bullet climbing at 5 deg when it struck 0.5 m above the ground cannot come from a muzzle 1.2-1.8 m up nearby
+    doc = make_doc(PISTOL, 350, 10, [rod_item([0, 0, 0.5], direction_from_angles(0.0, math.radians(5)), 0.005, 0.5)],
+                   {"ground_height": "0 m", "muzzle_height": ["1.2 m", "1.8 m"], "max_range": "100 m"})
+    res = solve(case_from_dict(doc, "sim"), 1000, seed=0)
+    assert res.status == "contradiction"
+    assert res.summary["contradiction"]["reasons"]
+
+
+@pytest.mark.parametrize("name, truth", [
+    ("indoor-pistol-two-perforations", [1.0, 1.2, 1.45]),
+    ("outdoor-rifle-wall-300m", [15.0, -320.0, 9.5]),
+    ("roof-shooter-into-ground", [-4.0, 3.0, 13.4]),
+    ("long-shot-tower", [-800.0, 5.0, 41.2]),
+])
+def test_example_cases_recover_their_simulated_shooter(name, truth):
+    res = solve(load_case(CASES / f"{name}.toml"), 3000, seed=3)
+    assert res.status == "ok"
+    assert in_region(res.summary["shooter"]["region"], truth)
+    assert res.numerics["step_error_m"] < res.numerics["step_tolerance_m"]
+
+
+def test_long_shot_straight_line_is_badly_wrong():
+    res = solve(load_case(CASES / "long-shot-tower.toml"), 3000, seed=3)
+    st = res.summary["straight_line"]
+    assert st["status"] in ("implausible", "no solution")
+    free = st["without_region_limits"]
+    assert free["status"] == "ok"
+    assert res.summary["shooter"]["range_m"] - free["range_m"] > 100.0
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# the command line: JSON, CSV, report, recording, bad input
+# ---------------------------------------------------------------------------------------------------------------
+def cli_app():
+    from reconstruct.cli.solve import register
+    app = typer.Typer()
+    register(app)
+
+    @app.command()
+    def _noop():  # a second command keeps typer from collapsing the app into one command
+        pass
+    return app
+
+
 def test_json_result_schema_and_csv(tmp_path):
     case = CASES / "roof-shooter-into-ground.toml"
     csv_path = tmp_path / "s.csv"
@@ -304,7 +428,8 @@ def test_impact_speed_favours_the_right_bullet(truth_id):
     # both bullets' paths were traced with their own drag: the slug slows far more between muzzle and impact
     sel = [int(np.argmax(np.where(res.solutions["bullet"] == b, res.solutions["weight"] + 1e-12, -1))) for b in (0, 1)]
     paths = solve.__globals__["trace"](res, sel)
-    loss = [p["speed"][0] - p["speed"][-1] for p in paths]
+    # speed lost per metre of path (the two solutions need not have the same range)
+    loss = [(p["speed"][0] - p["speed"][-1]) / np.linalg.norm(p["pos"][-1] - p["pos"][0]) for p in paths]
     assert loss[0] > 1.5 * loss[1]
 
 
@@ -338,11 +463,23 @@ def test_tilted_plane_grid_matches_the_plane_solution():
     grid = solve(case_from_dict(terrain_doc({"terrain": str(TERRAIN)}), "sim"), 4000, seed=5)
     assert plane.status == grid.status == "ok"
     a, b = plane.summary["shooter"], grid.summary["shooter"]
-    # the same samples and the same ground: equal up to the predictor table's miss in muzzle height (~1 mm for a
-    # pistol), which differs because the table's height reach is set from the grid's highest node
-    np.testing.assert_allclose(b["position_m"], a["position_m"], atol=0.005)
-    assert b["range_m"] == pytest.approx(a["range_m"], abs=0.005)
-    assert b["region"]["area_m2"] == pytest.approx(a["region"]["area_m2"], rel=2e-2)
+    # the same samples and the same ground: each solution's muzzle equal up to the predictor table's miss in muzzle
+    # height (~1 mm for a pistol), which differs because the table's height reach is set from the grid's highest node
+    sa_, sb_ = plane.solutions, grid.solutions
+    ka = {(int(r), int(x)): i for i, (r, x) in enumerate(zip(sa_["sample"], sa_["root"], strict=True))}
+    pairs = [(ka[(int(r), int(x))], j) for j, (r, x) in enumerate(zip(sb_["sample"], sb_["root"], strict=True))
+             if (int(r), int(x)) in ka]
+    ia, ib = np.array(pairs).T
+    assert ia.size > 0.99 * min(sa_["sample"].size, sb_["sample"].size)
+    # (a handful of samples, < 0.2 %, take a neighbouring root on one of the two fine tables)
+    for k in ("e_m", "n_m", "u_m"):
+        assert np.mean(np.abs(sb_[k][ib] - sa_[k][ia]) > 0.005) < 0.002, k
+    # the weights carry the Jacobian dR/dpsi, taken from each solve's own table: equal to a few per cent
+    fin = np.isfinite(sa_["log_jacobian"][ia]) & np.isfinite(sb_["log_jacobian"][ib])
+    dj = np.abs(sb_["log_jacobian"][ib] - sa_["log_jacobian"][ia])[fin]
+    assert np.median(dj) < 0.005 and np.mean(dj > 0.03) < 0.01      # (larger only near the flat-fire fold)
+    assert b["range_m"] == pytest.approx(a["range_m"], rel=0.02)
+    assert b["region"]["area_m2"] == pytest.approx(a["region"]["area_m2"], rel=0.05)
     assert abs(grid.summary["samples"]["accepted"] - plane.summary["samples"]["accepted"]) <= 0.002 * 4000
     # the straight line: closed form on the plane, march + bisection on the grid
     sa, sb = plane.summary["straight_line"], grid.summary["straight_line"]
