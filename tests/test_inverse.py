@@ -479,7 +479,8 @@ def test_tilted_plane_grid_matches_the_plane_solution():
     dj = np.abs(sb_["log_jacobian"][ib] - sa_["log_jacobian"][ia])[fin]
     assert np.median(dj) < 0.005 and np.mean(dj > 0.03) < 0.01      # (larger only near the flat-fire fold)
     assert b["range_m"] == pytest.approx(a["range_m"], rel=0.02)
-    assert b["region"]["area_m2"] == pytest.approx(a["region"]["area_m2"], rel=0.05)
+    # the region's area follows the few heaviest weights (near the fold), where the two tables' Jacobians differ most
+    assert b["region"]["area_m2"] == pytest.approx(a["region"]["area_m2"], rel=0.1)
     assert abs(grid.summary["samples"]["accepted"] - plane.summary["samples"]["accepted"]) <= 0.002 * 4000
     # the straight line: closed form on the plane, march + bisection on the grid
     sa, sb = plane.summary["straight_line"], grid.summary["straight_line"]
