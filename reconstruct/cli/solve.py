@@ -113,7 +113,9 @@ def run_solve(case_file: Path, *, samples=None, seed=None, model="point-mass", r
         if model_file is not None:
             result["model_file"] = {"path": str(model_file), "notes": ext_notes}
         result["provenance"] = prov
-        result["warnings"] = list(getattr(case, "warnings", []))   # plausible-but-unusual inputs (limits.py)
+        # plausible-but-unusual inputs (limits.py), and the solve's own reliability diagnostics (few effective
+        # samples, heavy-tailed weights)
+        result["warnings"] = list(getattr(case, "warnings", [])) + list(res.numerics.get("diagnostics", []))
         for w in result["warnings"]:
             cli_common.say_warning(w)
         md = markdown(res, prov)

@@ -89,6 +89,8 @@ def markdown(res: SolveResult, provenance: dict) -> str:
         L.append(f"- Time of flight: {_f(sh['time_of_flight_s'], '.3f')} s (95 %: "
                  f"{_iv(iv['time_of_flight_s'], '.3f')} s); speed at the first impact "
                  f"{_f(sh['impact_speed_mps'], '.0f')} m/s (95 %: {_iv(iv['impact_speed_mps'], '.0f')} m/s).")
+        for dgn in s.get("numerics", {}).get("diagnostics", []):
+            L.append(f"- **Caution:** {dgn}.")
         for alt in sh.get("prior_sensitivity", []):
             if "range_m" in alt:
                 L.append(f"- Prior sensitivity: under the prior {alt['prior']} ({alt['meaning']}) the 95 % region "

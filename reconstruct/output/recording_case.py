@@ -10,7 +10,10 @@ Entity paths (scene frame ENU, metres, z up):
   scene/best/path, scene/best/bullet   the best trajectory (bullet on the timeline)
   scene/straight_line/path, scene/straight_line/shooter   the straight-line estimate
   plots/speed_mps, plots/mach, plots/height_m            the best trajectory against flight_time
+  scene/ground                   the shooter's ground (terrain grid or plane), a translucent mesh
+  scene/shooter/posterior        the prior, the headline, the branch masses and region areas (Markdown)
   report (Markdown), provenance (JSON text)
+A blueprint opens the recording on the 3-D scene with the speed, Mach and height plots and the posterior beside it.
 """
 
 from __future__ import annotations
@@ -34,14 +37,61 @@ def _colors(w):
     return np.stack([r, g, b, np.full_like(r, 255)], 1)
 
 
+def _blueprint():
+    """Opens on the 3-D scene, with speed, Mach and height of the best trajectory as separate plots and the
+    posterior's summary (prior, branch masses, regions) beside them."""
+    import rerun.blueprint as rrb  # deferred: heavy (rerun), loaded by recording_for anyway
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial3DView(name="scene (ENU, m)", origin="scene"),
+            rrb.Vertical(rrb.TimeSeriesView(name="speed (m/s)", origin="plots/speed_mps"),
+                         rrb.TimeSeriesView(name="Mach", origin="plots/mach"),
+                         rrb.TimeSeriesView(name="height above ground (m)", origin="plots/height_m"),
+                         rrb.TextDocumentView(name="posterior", origin="scene/shooter/posterior")),
+            column_shares=[3, 2]),
+        collapse_panels=True)
+
+
+def _log_ground(rr, rec, res):
+    """The shooter's ground under the scene: the terrain grid, or the plane over the solutions' and evidence's extent."""
+    cons = res.case.constraints
+    pts = [e.position[:2] for e in res.case.evidence]
+    sol = res.solutions
+    if sol and (sol["weight"] > 0).any():
+        ok = sol["weight"] > 0
+        pts += [np.array([sol["e_m"][ok].min(), sol["n_m"][ok].min()]),
+                np.array([sol["e_m"][ok].max(), sol["n_m"][ok].max()])]
+    P = np.array(pts)
+    lo, hi = P.min(axis=0), P.max(axis=0)
+    pad = 0.1 * float(np.max(hi - lo)) + 2.0
+    if cons.terrain is not None:
+        t = cons.terrain
+        E, N = np.meshgrid(t.e, t.n, indexing="ij")
+        U = t.u
+    else:
+        e = np.array([lo[0] - pad, hi[0] + pad])
+        n = np.array([lo[1] - pad, hi[1] + pad])
+        E, N = np.meshgrid(e, n, indexing="ij")
+        U = cons.ground(E, N)
+    ne, nn = E.shape
+    verts = np.stack([E.ravel(), N.ravel(), U.ravel()], 1)
+    idx = np.arange(ne * nn).reshape(ne, nn)
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
+    tri = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+    rec.log("scene/ground", rr.Mesh3D(vertex_positions=verts, triangle_indices=tri,
+                                      vertex_colors=np.tile([120, 140, 110, 110], (verts.shape[0], 1))), static=True)
+
+
 def write_case_recording(path, res, report_text: str | None = None, provenance: dict | None = None,
                          n_candidates: int = 200, n_cloud: int = 5000, seed: int = 0, *, atomic: bool = True) -> None:
     from reconstruct.inverse import outline, trace  # deferred: heavy (scipy)
 
     with recording_for(path, atomic) as (rr, rec):
+        rec.send_blueprint(_blueprint())
         rec.log("scene", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         case = res.case
         sh = res.summary.get("shooter")
+        _log_ground(rr, rec, res)
         scale = max(1.0, 0.1 * (sh["range_m"] if sh else 10.0))
         for e in case.evidence:
             base = f"scene/evidence/{e.id}"
