@@ -1,0 +1,447 @@
+"""Figures of an inverse solve a reader can check: a plan view and a side view, drawn to scale (PNG and SVG).
+
+Plan view (east, north; equal aspect, a scale bar and a north arrow): the evidence items with their measured
+directions, a few candidate paths (weighted draws from the solutions), the 50 % and 95 % regions (the
+highest-posterior-density polygons when the solve gives them, else its ellipses, labelled "ellipse (summary)"), the
+headline estimate, the straight-line answer with its region, and the admissible area (region limits and range
+annulus).
+
+Side view: height U against horizontal distance from the first impact, back along the line of fire (the vertical
+plane through the first impact and the headline estimate; everything is projected onto it), with the ground, the
+muzzle height band where the region limits allow a shooter, the same items and paths, and the regions as their
+extent along the line times the muzzle-height interval. Long flat shots are drawn with a round vertical
+exaggeration, stated in the axis label.
+
+Everything is built in memory (`render` returns the bytes of each file); writing is the caller's (the OutputSet).
+"""
+
+from __future__ import annotations
+
+import io
+import math
+
+import numpy as np
+
+FIGURE_FILES = ("plan.png", "plan.svg", "side.png", "side.svg")
+N_PATHS = 24            # candidate paths drawn (weighted draws; distinct solutions only)
+PATH_POINTS = 80        # points per re-traced path
+PNG_DPI = 150
+
+_C = {"evidence": "#d62728", "path": "#1f77b4", "r95": "#ff7f0e", "r50": "#d95f02", "estimate": "#000000",
+      "straight": "#17becf", "admissible": "#2ca02c", "ground": "#8c564b"}
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# what is drawn (plain numbers; no matplotlib here)
+# ---------------------------------------------------------------------------------------------------------------
+def candidate_indices(res, n: int = N_PATHS, seed: int = 0) -> np.ndarray:
+    """Rows of ``res.solutions`` drawn with probability proportional to their weight (systematic resampling),
+    distinct, at most ``n``."""
+    w = np.asarray(res.solutions.get("weight", []), float) if res.solutions else np.zeros(0)
+    ok = np.nonzero(np.isfinite(w) & (w > 0))[0]
+    if ok.size == 0:
+        return ok
+    c = np.cumsum(w[ok])
+    c /= c[-1]
+    u = (np.random.default_rng(seed).random() + np.arange(n)) / n
+    return np.unique(ok[np.minimum(np.searchsorted(c, u), ok.size - 1)])
+
+
+def region_outlines(region: dict | None) -> list[tuple[np.ndarray, bool]]:
+    """(vertices (k, 2) east/north, is_polygon) per part of a region: its HPD polygon when given, else the outline
+    of its summary ellipse."""
+    if not region:
+        return []
+    from reconstruct.inverse import ellipse_outline  # deferred: the inverse module loads scipy
+
+    parts = region.get("parts") or [region]
+    out = []
+    for p in parts:
+        if p.get("polygon_m"):
+            out.append((np.asarray(p["polygon_m"], float).reshape(-1, 2), True))
+        elif "covariance_m2" in p:
+            out.append((np.asarray(ellipse_outline(p), float), False))
+    return out
+
+
+def line_of_fire(res) -> tuple[np.ndarray, np.ndarray]:
+    """(first impact ENU, unit horizontal vector from it toward the shooter) for the side view."""
+    item = res.case.path_items()[0]
+    p0 = np.asarray(item.position, float)
+    sh = res.summary.get("shooter")
+    st = res.summary.get("straight_line") or {}
+    for target in ((sh or {}).get("position_m"), st.get("position_m"),
+                   (st.get("without_region_limits") or {}).get("position_m")):
+        if target is not None:
+            b = np.asarray(target, float)[:2] - p0[:2]
+            if np.hypot(*b) > 1e-9:
+                return p0, b / np.hypot(*b)
+    for e in res.case.path_items():
+        d = e.nominal_direction()
+        if d is not None and np.hypot(d[0], d[1]) > 1e-9:
+            return p0, -np.asarray(d[:2]) / np.hypot(d[0], d[1])
+    return p0, np.array([0.0, 1.0])
+
+
+def nice_length(x: float) -> float:
+    """The largest of 1, 2, 5 x 10^k not above x (x > 0)."""
+    k = math.floor(math.log10(x))
+    for m in (5, 2, 1):
+        if m * 10 ** k <= x:
+            return m * 10 ** k
+    return 10 ** k
+
+
+def vertical_exaggeration(width: float, height: float, target: float = 0.4) -> float:
+    """1 when the side view's height extent is at least 15 % of its length, else a round factor (2, 5, 10, ...)
+    that makes it about ``target`` of it."""
+    if width <= 0 or height <= 0 or height / width >= 0.15:
+        return 1.0
+    return max(1.0, nice_length(target * width / height))
+
+
+def _admissible_box(c):
+    """The east/north box of the region limits, or None."""
+    if c.east is None and c.north is None:
+        return None
+    big = 1e7
+    e = c.east or (-big, big)
+    n = c.north or (-big, big)
+    return e, n
+
+
+def _fit_ratio(x, y, r_min, r_max, *, grow_x=True):
+    """Widen the shorter of two limit pairs (about their centres) so that height/width lies in [r_min, r_max]:
+    an equal-aspect axes then fills its figure without moving the content out of view."""
+    (x0, x1), (y0, y1) = x, y
+    w, h = x1 - x0, y1 - y0
+    if h < r_min * w:
+        c, h = 0.5 * (y0 + y1), r_min * w
+        y0, y1 = c - h / 2, c + h / 2
+    elif h > r_max * w and grow_x:
+        c, w = 0.5 * (x0 + x1), h / r_max
+        x0, x1 = c - w / 2, c + w / 2
+    return (x0, x1), (y0, y1)
+
+
+def _bounds(points: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    P = np.vstack([np.asarray(p, float).reshape(-1, 2) for p in points if np.size(p)])
+    P = P[np.isfinite(P).all(axis=1)]
+    return P.min(axis=0), P.max(axis=0)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# drawing
+# ---------------------------------------------------------------------------------------------------------------
+def _new_figure(size):
+    # matplotlib is imported here, not at module level: it costs ~0.5 s and only `solve --report/--figures` needs it.
+    # Figure + the Agg canvas directly (no pyplot): no GUI backend is ever chosen, no global figure state.
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=size, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _trace(res, idx):
+    from reconstruct.inverse import trace  # deferred: the inverse module loads scipy
+
+    return trace(res, idx, n_points=PATH_POINTS) if idx.size else []
+
+
+def _straight_answer(st: dict):
+    """(position, region, legend label) of the straight-line answer, or of it ignoring the region limits."""
+    pos, region, label = st.get("position_m"), st.get("region"), "straight-line answer"
+    wr = st.get("without_region_limits") or {}
+    if pos is None and wr.get("position_m") is not None:
+        pos, region, label = wr["position_m"], wr.get("region"), "straight-line answer (ignoring region limits)"
+    if pos is not None and st.get("status") == "implausible":
+        label += " (implausible)"
+    return pos, region, label
+
+
+def _plan_content(res, paths):
+    """Everything the plan view draws, as plain arrays: {name: ...}, and the points the view must contain."""
+    s = res.summary
+    sh = s.get("shooter")
+    st_pos, st_region, st_label = _straight_answer(s.get("straight_line") or {})
+    regions = []
+    if sh is not None:
+        for key, level in (("region", 95), ("region_50", 50)):
+            regions += [(level, xy, is_poly) for xy, is_poly in region_outlines(sh.get(key))]
+    st_outl = region_outlines(st_region) if st_pos is not None else []
+    focus = [xy for _, xy, _ in regions] + [xy for xy, _ in st_outl]
+    focus += [np.asarray(p[:2], float) for p in ((sh or {}).get("position_m"), st_pos) if p is not None]
+    every = focus + [np.array([e.position[:2] for e in res.case.evidence])] + [p["pos"][:, :2] for p in paths]
+    return {"sh": sh, "st_pos": st_pos, "st_label": st_label, "st_outl": st_outl, "regions": regions,
+            "focus": focus, "every": every}
+
+
+def _draw_plan(ax, res, paths, k, limits, *, labels: bool):
+    """Draw the plan content ``k`` on ``ax`` within ``limits`` ((x0, x1), (y0, y1)); legend labels when ``labels``."""
+    from matplotlib.patches import Annulus, Circle, Polygon, Rectangle  # deferred with matplotlib (see _new_figure)
+    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
+
+    from reconstruct.inverse import DEFAULT_MAX_RANGE  # deferred: the inverse module loads scipy
+
+    def lab(text):
+        return text if labels else None
+
+    c = res.case.constraints
+    p0 = np.asarray(res.case.path_items()[0].position, float)
+    (x0, x1), (y0, y1) = limits
+    view = max(x1 - x0, y1 - y0)
+    for i, p in enumerate(paths):
+        ax.plot(p["pos"][:, 0], p["pos"][:, 1], color=_C["path"], lw=0.8, alpha=0.55, zorder=2,
+                label=lab(f"candidate paths ({len(paths)} weighted draws)") if i == 0 else None)
+    seen = set()
+    for level, xy, is_poly in k["regions"]:
+        colour, alpha = (_C["r95"], 0.25) if level == 95 else (_C["r50"], 0.35)
+        name = f"{level} % region" + ("" if is_poly else ", ellipse (summary)")
+        ax.add_patch(Polygon(xy, closed=True, facecolor=colour, edgecolor=colour, alpha=alpha, lw=1.2, zorder=3,
+                             label=lab(name) if name not in seen else None))
+        seen.add(name)
+    if k["sh"] is not None:
+        ax.plot(*k["sh"]["position_m"][:2], marker="X", ms=10, color=_C["estimate"], ls="none", zorder=6,
+                label=lab("estimate (headline position)"))
+    if k["st_pos"] is not None:
+        sp = k["st_pos"]
+        ax.plot([p0[0], sp[0]], [p0[1], sp[1]], color=_C["straight"], ls="--", lw=1.2, zorder=4)
+        ax.plot(*sp[:2], marker="D", ms=7, color=_C["straight"], ls="none", zorder=6, label=lab(k["st_label"]))
+        for i, (xy, is_poly) in enumerate(k["st_outl"]):
+            ax.add_patch(Polygon(xy, closed=True, fill=False, edgecolor=_C["straight"], ls="--", lw=1.0, zorder=4,
+                                 label=lab("straight line: 95 % region" + ("" if is_poly else ", ellipse (summary)"))
+                                 if i == 0 else None))
+    # the admissible area: the range annulus around the first impact, clipped to the east/north box
+    r_out = c.max_range or DEFAULT_MAX_RANGE
+    r_in = c.min_range or 0.0
+    ring = Annulus(p0[:2], r_out, r_out - r_in) if r_in > 0 else Circle(p0[:2], r_out)
+    ranged = c.min_range is not None or c.max_range is not None
+    ring.set(facecolor=_C["admissible"], alpha=0.10, edgecolor="none", zorder=0,
+             label=lab("admissible area (region limits" + (f"; range {r_in:g}–{r_out:g} m" if ranged else "") + ")"))
+    ax.add_patch(ring)
+    box = _admissible_box(c)
+    if box is not None:
+        (e0, e1), (n0, n1) = box
+        # the clip replaces the axes' own: clip to the box within the view
+        ce0, ce1, cn0, cn1 = max(e0, x0), min(e1, x1), max(n0, y0), min(n1, y1)
+        ring.set_clip_path(Rectangle((ce0, cn0), max(ce1 - ce0, 0.0), max(cn1 - cn0, 0.0), transform=ax.transData))
+        ax.add_patch(Rectangle((e0, n0), e1 - e0, n1 - n0, fill=False, edgecolor=_C["admissible"], lw=1.0, ls="-.",
+                               zorder=1))
+    for r in ([r_in] if r_in > 0 else []) + [r_out]:
+        ax.add_patch(Circle(p0[:2], r, fill=False, edgecolor=_C["admissible"], lw=0.8, ls=":", zorder=1))
+    arrow = 0.06 * view
+    for i, e in enumerate(res.case.evidence):
+        ax.plot(e.position[0], e.position[1], marker="o", ms=6, color=_C["evidence"], ls="none", zorder=7,
+                label=lab("evidence items (measured direction as arrow)") if i == 0 else None)
+        ax.annotate(e.id, (e.position[0], e.position[1]), xytext=(4, 4), textcoords="offset points", fontsize=8,
+                    color=_C["evidence"], zorder=7, annotation_clip=True)
+        d = e.nominal_direction()
+        if d is not None and np.hypot(d[0], d[1]) > 1e-6:
+            h = np.asarray(d[:2]) / np.hypot(d[0], d[1])
+            ax.annotate("", xy=(e.position[0], e.position[1]), xytext=tuple(e.position[:2] - arrow * h),
+                        arrowprops={"arrowstyle": "->", "color": _C["evidence"], "lw": 1.2}, zorder=7,
+                        annotation_clip=True)
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("east (m)")
+    ax.set_ylabel("north (m)")
+    ax.grid(True, lw=0.3, alpha=0.5)
+    bar = nice_length(0.25 * (x1 - x0))
+    ax.add_artist(AnchoredSizeBar(ax.transData, bar, f"{bar:g} m", "lower right", pad=0.6, frameon=True,
+                                  size_vertical=0, fontproperties={"size": 8}))
+    ax.annotate("N", xy=(0.06, 0.96), xytext=(0.06, 0.86), xycoords="axes fraction", textcoords="axes fraction",
+                ha="center", va="top", fontsize=10, fontweight="bold",
+                arrowprops={"arrowstyle": "-|>", "color": "black", "lw": 1.2})
+
+
+def _padded(lo, hi, frac, r_min, r_max):
+    pad = frac * max(float(np.max(hi - lo)), 1e-3)
+    return _fit_ratio((lo[0] - pad, hi[0] + pad), (lo[1] - pad, hi[1] + pad), r_min, r_max)
+
+
+def plan_figure(res, paths: list[dict] | None = None, *, seed: int = 0):
+    """The plan view (a matplotlib Figure): east/north to scale. When the regions are small against the whole
+    scene, a second panel (same scale rules, its own scale bar) shows the detail around them."""
+    from reconstruct.inverse import DEFAULT_MAX_RANGE  # deferred: the inverse module loads scipy
+
+    if paths is None:
+        paths = _trace(res, candidate_indices(res, seed=seed))
+    c = res.case.constraints
+    p0 = np.asarray(res.case.path_items()[0].position, float)
+    k = _plan_content(res, paths)
+    lo, hi = _bounds(k["every"])
+    extent = max(float(np.max(hi - lo)), 1.0)
+    # the admissible area is always drawn, but enters the view's limits only when it is not far larger than the rest
+    r_out = c.max_range or DEFAULT_MAX_RANGE
+    adm = p0[:2] + r_out * np.array([[-1.0, -1.0], [1.0, 1.0]])
+    box = _admissible_box(c)
+    if box is not None:
+        adm = np.array([[max(box[0][0], adm[0, 0]), max(box[1][0], adm[0, 1])],
+                        [min(box[0][1], adm[1, 0]), min(box[1][1], adm[1, 1])]])
+    if np.max(adm[1] - adm[0]) <= 4 * extent:
+        lo, hi = np.minimum(lo, adm[0]), np.maximum(hi, adm[1])
+    overview = _padded(lo, hi, 0.08, 0.55, 1.3)
+    panels = [("whole scene", overview)]
+    if k["focus"]:
+        f_lo, f_hi = _bounds(k["focus"])
+        if float(np.max(f_hi - f_lo)) < 0.2 * (overview[0][1] - overview[0][0]):
+            panels.append(("detail around the regions", _padded(f_lo, f_hi, 0.15, 0.4, 3.0)))
+    ratios = [(y1 - y0) / (x1 - x0) for (x0, x1), (y0, y1) in (p for _, p in panels)]
+    height = min(6.0, 13.0 / sum(1 / r for r in ratios))
+    fig = _new_figure((sum(height / r for r in ratios) + 1.2, height + 2.6))
+    axes = fig.subplots(1, len(panels), width_ratios=[1 / r for r in ratios], squeeze=False)[0]
+    for i, (ax, (name, limits)) in enumerate(zip(axes, panels, strict=True)):
+        _draw_plan(ax, res, paths, k, limits, labels=i == 0)
+        if len(panels) > 1:
+            ax.set_title(name, fontsize=9)
+    if len(panels) > 1:
+        (x0, x1), (y0, y1) = panels[1][1]
+        axes[0].indicate_inset(((x0, y0, x1 - x0, y1 - y0)), inset_ax=None, edgecolor="black", alpha=0.6)
+    fig.suptitle(f"{res.case.title}: plan view (to scale)", fontsize=10)
+    fig.legend(loc="outside lower center", ncols=2, fontsize=8, frameon=False)
+    return fig
+
+
+
+
+def side_figure(res, paths: list[dict] | None = None, *, seed: int = 0):
+    """The side view (a matplotlib Figure): height against horizontal distance back along the line of fire."""
+    from matplotlib.patches import Rectangle  # deferred with matplotlib (see _new_figure)
+
+    if paths is None:
+        paths = _trace(res, candidate_indices(res, seed=seed))
+    case, s = res.case, res.summary
+    c = case.constraints
+    sh = s.get("shooter")
+    st = s.get("straight_line") or {}
+    p0, b = line_of_fire(res)
+
+    def along(xy):
+        xy = np.asarray(xy, float).reshape(-1, np.shape(xy)[-1])[:, :2]
+        return (xy - p0[:2]) @ b
+
+    fig = _new_figure((10.0, 6.0))
+    ax = fig.add_subplot()
+    xs: list[float] = [0.0]
+    us: list[float] = [float(p0[2])]
+    for k, p in enumerate(paths):
+        a = along(p["pos"])
+        ax.plot(a, p["pos"][:, 2], color=_C["path"], lw=0.8, alpha=0.55, zorder=2,
+                label=f"candidate paths ({len(paths)} weighted draws)" if k == 0 else None)
+        xs += [float(a.min()), float(a.max())]
+        us += [float(p["pos"][:, 2].min()), float(p["pos"][:, 2].max())]
+    if sh is not None:
+        u_iv = sh["intervals"].get("u_m")
+        for key, level, colour, alpha in (("region", 95, _C["r95"], 0.25), ("region_50", 50, _C["r50"], 0.35)):
+            outl = region_outlines(sh.get(key))
+            if not outl:
+                continue
+            u = u_iv[str(level)] if u_iv else None
+            for k, (xy, is_poly) in enumerate(outl):
+                a = along(xy)
+                lo_u, hi_u = u if u else (sh["position_m"][2] - 0.1, sh["position_m"][2] + 0.1)
+                kind = "" if is_poly else ", ellipse (summary)"
+                ax.add_patch(Rectangle((a.min(), lo_u), a.max() - a.min(), hi_u - lo_u, facecolor=colour,
+                                       edgecolor=colour, alpha=alpha, lw=1.0, zorder=3,
+                                       label=(f"{level} % region{kind} along the line × {level} % muzzle U")
+                                       if k == 0 else None))
+                xs += [float(a.min()), float(a.max())]
+                us += [lo_u, hi_u]
+        a = float(along(sh["position_m"])[0])
+        ax.plot(a, sh["position_m"][2], marker="X", ms=10, color=_C["estimate"], ls="none", zorder=6,
+                label="estimate (headline position)")
+        xs.append(a)
+        us.append(float(sh["position_m"][2]))
+    st_pos, st_label = st.get("position_m"), "straight-line answer"
+    if st_pos is None and (st.get("without_region_limits") or {}).get("position_m") is not None:
+        st_pos, st_label = st["without_region_limits"]["position_m"], "straight-line answer (ignoring region limits)"
+    if st_pos is not None:
+        if st.get("status") == "implausible":
+            st_label += " (implausible)"
+        a = float(along(st_pos)[0])
+        ax.plot([0.0, a], [p0[2], st_pos[2]], color=_C["straight"], ls="--", lw=1.2, zorder=4)
+        ax.plot(a, st_pos[2], marker="D", ms=7, color=_C["straight"], ls="none", zorder=6, label=st_label)
+        xs.append(a)
+        us.append(float(st_pos[2]))
+    for e in case.evidence:
+        xs.append(float(along(e.position)[0]))
+        us.append(float(e.position[2]))
+
+    x_lo, x_hi = min(xs), max(xs)
+    span = max(x_hi - x_lo, 1.0)
+    x_lo, x_hi = x_lo - 0.05 * span, x_hi + 0.05 * span
+    # the ground along the line and the muzzle height band where the region limits allow a muzzle
+    s_grid = np.linspace(x_lo, x_hi, 400)
+    E, N = p0[0] + s_grid * b[0], p0[1] + s_grid * b[1]
+    g = np.asarray(c.ground(E, N), float) * np.ones_like(s_grid)
+    band_lo, band_hi = g + c.muzzle_height[0], g + c.muzzle_height[1]
+    if c.up is not None:
+        band_lo, band_hi = np.maximum(band_lo, c.up[0]), np.minimum(band_hi, c.up[1])
+    mid = np.stack([E, N, 0.5 * (band_lo + band_hi)], 1)
+    ok = c.region_ok(np.where(np.isfinite(mid), mid, 0.0), p0) & np.isfinite(g) & (s_grid >= 0)
+    ok &= band_hi >= band_lo
+    ax.plot(s_grid, g, color=_C["ground"], lw=1.5, zorder=1, label="shooter's ground along the line of fire")
+    ax.fill_between(s_grid, band_lo, band_hi, where=ok, color=_C["admissible"], alpha=0.18, lw=0, zorder=0,
+                    label="admissible muzzle positions (height band, region limits)")
+    fin = np.isfinite(g)
+    if fin.any():
+        us += [float(np.nanmin(g[fin])), float(np.nanmax(band_hi[fin & ok])) if (fin & ok).any() else float(np.nanmax(g))]
+
+    u_lo, u_hi = min(us), max(us)
+    height = max(u_hi - u_lo, 0.5)
+    ve = vertical_exaggeration(x_hi - x_lo, height)
+    arrow = 0.06 * (x_hi - x_lo)
+    for k, e in enumerate(case.evidence):
+        a = float(along(e.position)[0])
+        ax.plot(a, e.position[2], marker="o", ms=6, color=_C["evidence"], ls="none", zorder=7,
+                label="evidence items (measured direction as arrow)" if k == 0 else None)
+        ax.annotate(e.id, (a, e.position[2]), xytext=(4, 4), textcoords="offset points", fontsize=8,
+                    color=_C["evidence"], zorder=7)
+        d = e.nominal_direction()
+        if d is not None:
+            da, du = float(np.asarray(d[:2]) @ b), float(d[2])
+            nrm = math.hypot(da, du)
+            if nrm > 1e-9:
+                ax.annotate("", xy=(a, e.position[2]),
+                            xytext=(a - arrow * da / nrm, e.position[2] - arrow * du / nrm),
+                            arrowprops={"arrowstyle": "->", "color": _C["evidence"], "lw": 1.2}, zorder=7)
+    pad_u = 0.1 * height
+    _, (y0, y1) = _fit_ratio((x_lo, x_hi), (u_lo - pad_u, u_hi + pad_u), 0.3 / ve, 0.6 / ve, grow_x=False)
+    ax.set_xlim(x_hi, x_lo)   # shooter on the left, the bullet flies left to right
+    ax.set_ylim(y0, y1)
+    ax.set_aspect(ve, adjustable="box")
+    ax.set_xlabel(f"horizontal distance from the first impact (m), back along the line of fire\n(toward azimuth "
+                  f"{math.degrees(math.atan2(b[0], b[1])) % 360:.1f} deg; the bullet flies left to right)")
+    ax.set_ylabel("height U (m)" + (f", vertical exaggeration ×{ve:g}" if ve > 1 else ", to scale"))
+    ax.set_title(f"{case.title}: side view\n(projected onto the vertical plane of the line of fire)", fontsize=10)
+    ax.grid(True, lw=0.3, alpha=0.5)
+    fig.legend(loc="outside lower center", ncols=2, fontsize=8, frameon=False)
+    fig.vertical_exaggeration = ve
+    return fig
+
+
+def _save(fig, fmt: str) -> bytes:
+    from matplotlib import rc_context  # deferred with matplotlib (see _new_figure)
+
+    buf = io.BytesIO()
+    # a fixed hash salt and no date: the same solve gives the same SVG bytes
+    with rc_context({"svg.hashsalt": "reconstruct", "svg.fonttype": "path"}):
+        fig.savefig(buf, format=fmt, dpi=PNG_DPI,
+                    metadata={"Date": None} if fmt == "svg" else {"Software": None})
+    return buf.getvalue()
+
+
+def render(res, *, n_paths: int = N_PATHS, seed: int | None = None) -> dict[str, bytes]:
+    """The bytes of every figure file (FIGURE_FILES), in memory: the candidate paths are traced once for both."""
+    if seed is None:
+        seed = int(res.summary.get("samples", {}).get("seed") or 0)
+    paths = _trace(res, candidate_indices(res, n_paths, seed))
+    out = {}
+    for stem, build in (("plan", plan_figure), ("side", side_figure)):
+        fig = build(res, paths)
+        for fmt in ("png", "svg"):
+            out[f"{stem}.{fmt}"] = _save(fig, fmt)
+    return out
