@@ -27,7 +27,8 @@ def _pos(p, spec=".2f"):
     return f"E {format(p[0], spec)} m, N {format(p[1], spec)} m, U {format(p[2], spec)} m"
 
 
-def markdown(res: SolveResult, provenance: dict) -> str:
+def markdown(res: SolveResult, provenance: dict, figures: dict[str, str] | None = None) -> str:
+    """The report. ``figures``: figure file name (figures.FIGURE_FILES) -> its link relative to the report."""
     s = res.summary
     case = res.case
     L = []
@@ -145,6 +146,8 @@ def markdown(res: SolveResult, provenance: dict) -> str:
         if wr.get("status") in ("ok", "implausible"):
             L.append(f"Ignoring the region limits, the straight line meets the muzzle height band at "
                      f"{_pos(wr['position_m'])}, {_f(wr['range_m'])} m from the impact.")
+    if figures:
+        L += [""] + _figures_section(figures)
     L.append("")
     L.append("## What the evidence cannot determine")
     for line in _limits(res):
@@ -229,6 +232,21 @@ def markdown(res: SolveResult, provenance: dict) -> str:
              f"{provenance.get('time_utc')}, seed {provenance.get('seed')}.")
     L.append("")
     return "\n".join(L)
+
+
+def _figures_section(links: dict[str, str]) -> list[str]:
+    L = ["## Figures",
+         "Drawn to scale from the solutions above: the evidence items with their measured directions, a few "
+         "candidate paths (weighted draws from the solutions), the 50 % and 95 % regions, the straight-line answer "
+         "and the area the region limits admit. The side view is projected onto the vertical plane of the line of "
+         "fire; its axis label states any vertical exaggeration."]
+    for stem, title in (("plan", "Plan view"), ("side", "Side view")):
+        png, svg = links.get(f"{stem}.png"), links.get(f"{stem}.svg")
+        if png or svg:
+            L += ["", f"![{title}]({png or svg})"]
+            if png and svg:
+                L += ["", f"{title}: [PNG]({png}), [SVG]({svg})."]
+    return L
 
 
 def _limits(res: SolveResult) -> list[str]:
