@@ -8,9 +8,11 @@ from __future__ import annotations
 
 import csv
 import io
+import os
 import sys
 from pathlib import Path
 from typing import Optional
+from urllib.parse import quote
 
 import numpy as np
 import typer
@@ -18,6 +20,7 @@ from rich.console import Console
 from rich.table import Table
 
 from reconstruct.errors import InputError
+from reconstruct.output.figures import FIGURE_FILES   # names only: matplotlib loads when figures are drawn
 from reconstruct.cli import common as cli_common
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -41,9 +44,49 @@ def samples_csv(res) -> str:
     return buf.getvalue()
 
 
+def report_is_html(report) -> bool:
+    """`--report F.html` (or .htm) writes the self-contained HTML report; any other name the Markdown report."""
+    return report is not None and str(report) != "-" and Path(report).suffix.lower() in (".html", ".htm")
+
+
+def figures_folder(figures_dir, report) -> Path | None:
+    """Where the figures go: --figures DIR, else `<report stem>_figures/` beside a --report file, else nowhere."""
+    if figures_dir is not None:
+        return Path(figures_dir)
+    if report is not None and str(report) != "-":
+        return Path(report).parent / f"{Path(report).stem}_figures"
+    return None
+
+
+def _figure_flag(name: str) -> str:
+    return f"--figures ({name})"
+
+
+def _check_figures_folder(folder: Path, given_by: str) -> bool:
+    """Refuse a figures folder that cannot be one; True when it exists already (its files can be checked now)."""
+    if folder.exists() and not folder.is_dir():
+        raise InputError("command line", given_by, "a folder for the figures (it is a file; it would not be replaced)",
+                         str(folder))
+    if folder.is_dir():
+        return True
+    parent = folder.resolve().parent
+    if not parent.is_dir():
+        raise InputError("command line", given_by, "a figures folder whose parent folder exists", str(folder))
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise InputError("command line", given_by, "a figures folder in a folder this user may write", str(folder))
+    return False
+
+
+def _remove_empty_folder(folder: Path) -> None:
+    try:
+        folder.rmdir()
+    except OSError:  # not empty (someone else's files) or gone: leave it
+        pass
+
+
 def run_solve(case_file: Path, *, samples=None, seed=None, model="point-mass", rrd=None, report_md=None,
               json_out=False, samples_out=None, model_file=None, refine_candidates=None, console_out: Console | None = None, console_err: Console | None = None,
-              command: list[str] | None = None) -> int:
+              command: list[str] | None = None, figures_dir=None) -> int:
     from reconstruct.output import report  # deferred: heavy (the library and scipy load only for the command that runs)
     from reconstruct.output.case_report import markdown  # deferred: heavy (the library and scipy load only for the command that runs)
     from reconstruct.inverse import solve  # deferred: heavy (the library and scipy load only for the command that runs)
@@ -85,6 +128,11 @@ def run_solve(case_file: Path, *, samples=None, seed=None, model="point-mass", r
         outs.add("--report", report_md, text=True)
         outs.add("--rrd", rrd)
         outs.add("--samples-out", samples_out, text=True)
+        fig_dir = figures_folder(figures_dir, report_md)
+        fig_flag = "--figures" if figures_dir is not None else "--report (its figures folder)"
+        if fig_dir is not None and _check_figures_folder(fig_dir, fig_flag):
+            for name in FIGURE_FILES:   # an existing folder: every figure file is checked now, before any work
+                outs.add(_figure_flag(name), fig_dir / name)
     except InputError as exc:
         outs.abort()
         from rich.markup import escape  # deferred: rich's progress/markup load only when printing
@@ -116,10 +164,33 @@ def run_solve(case_file: Path, *, samples=None, seed=None, model="point-mass", r
         for w in result["warnings"]:
             cli_common.say_warning(w)
         md = markdown(res, prov)
+        fig_files, report_text = {}, md
+        if fig_dir is not None:
+            from reconstruct.output import figures  # deferred: matplotlib loads only when figures are asked for
+            fig_files = figures.render(res)
+        if "--report" in outs:
+            base = Path(report_md).parent if str(report_md) != "-" else Path.cwd()
+            links = {n: quote(Path(os.path.relpath(fig_dir / n, base)).as_posix()) for n in fig_files}
+            report_text = markdown(res, prov, figures=links)
+            if report_is_html(report_md):
+                from reconstruct.output.html_report import html_report  # deferred: markdown-it loads only for HTML
+                # the report's images are the vector figures, embedded; nothing is fetched when it is opened
+                report_text = html_report(report_text, {links[f"{st}.png"]: (f"{st}.svg", fig_files[f"{st}.svg"])
+                                                        for st in ("plan", "side") if f"{st}.png" in links},
+                                          title=f"Shooting reconstruction: {res.case.title}")
         # everything is built in memory; the outputs are written now, all or nothing
+        created = False
         try:
+            if fig_files:
+                if not fig_dir.is_dir():
+                    fig_dir.mkdir()
+                    created = True
+                for name, data in fig_files.items():
+                    if _figure_flag(name) not in outs:
+                        outs.add(_figure_flag(name), fig_dir / name)
+                    outs.write_with(_figure_flag(name), lambda tmp, d=data: Path(tmp).write_bytes(d))
             if "--report" in outs:
-                outs.write_text("--report", md)
+                outs.write_text("--report", report_text)
             if "--samples-out" in outs:
                 outs.write_text("--samples-out", samples_csv(res))
             if "--rrd" in outs:
@@ -128,12 +199,17 @@ def run_solve(case_file: Path, *, samples=None, seed=None, model="point-mass", r
                                                                           atomic=False),
                                 isolated=True)   # rerun's writer can block on a full disk: a child, time-limited
             outs.commit()
+            created = False   # committed: the folder holds the figures now
         except InputError as exc:
             from rich.markup import escape  # deferred: rich's progress/markup load only when printing
             err.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False)
             if json_out:
                 cli_common.print_json_error(exc)
             return cli_common.EXIT_INPUT
+        finally:
+            if created:   # nothing was committed: no figures folder of ours stays behind
+                outs.abort()
+                _remove_empty_folder(fig_dir)
     if json_out:
         print(report.dumps(result))
     elif not outs.uses_stdout:   # `--report -`: stdout holds the report alone
@@ -205,7 +281,12 @@ def register(app: typer.Typer) -> None:
         refine_candidates: Optional[int] = typer.Option(None, "--refine-candidates",
                                                         help="weighted draws refined with --model mpm|6dof (default 128)"),
         rrd: Optional[Path] = typer.Option(None, "--rrd", help="write a rerun recording"),
-        report_md: Optional[Path] = typer.Option(None, "--report", help="write the Markdown report"),
+        report_md: Optional[Path] = typer.Option(None, "--report", help="write the report: Markdown, or one "
+                                                 "self-contained HTML file when F ends in .html (figures embedded); "
+                                                 "its figures go to --figures, by default F_figures/ beside it"),
+        figures_dir: Optional[Path] = typer.Option(None, "--figures", help="write the plan and side views (PNG and "
+                                                   "SVG, to scale) into this folder (created if missing; default "
+                                                   "<report name>_figures/ beside --report); the report links them"),
         json_out: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
         samples_out: Optional[Path] = typer.Option(None, "--samples-out", help="write the weighted solutions as CSV"),
         model_file: Optional[Path] = typer.Option(None, "--model-file", help="an extended model written by `diagnose --model-file-out`"),
@@ -213,6 +294,6 @@ def register(app: typer.Typer) -> None:
         """Where was the shooter: reconstruct the muzzle position from the evidence in CASE.toml."""
         code = run_solve(case_file, samples=samples, seed=seed, model=model, rrd=rrd, report_md=report_md,
                          json_out=json_out, samples_out=samples_out, model_file=model_file,
-                         refine_candidates=refine_candidates, command=list(sys.argv))
+                         refine_candidates=refine_candidates, command=list(sys.argv), figures_dir=figures_dir)
         if code:
             raise typer.Exit(code)
