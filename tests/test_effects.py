@@ -65,10 +65,10 @@ def test_drag_scale_and_air_density_are_the_same_for_a_point_mass():
 def test_rocket_proxy_thrust_obeys_the_rocket_equation_in_vacuum():
     from reconstruct.physics.drag import constant
     from reconstruct.physics.atmosphere import ConstantAtmosphere
-    from reconstruct.inputs.observations import Motor
+    from reconstruct.physics.motor import Motor
     from reconstruct.projectiles.projectile import Projectile
     proj = Projectile("r", 70.0, 0.122, constant(1e-12))
-    motor = Motor(17600.0, 2.3, 20.5)
+    motor = Motor.from_mean(17600.0, 2.3, 20.5)
     for fb in (1.0, 0.95):
         st = _setup(mv=26.7, thrust_f=fb, qe=0.0)
         m = ExtendedPointMass(proj, ConstantAtmosphere(1e-9), None, 0.0, st, motor)

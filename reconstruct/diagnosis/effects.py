@@ -30,7 +30,7 @@ import numpy as np
 
 from reconstruct.constants import DEG, G0, MOA, MRAD, NATO_MIL, OMEGA_EARTH
 from reconstruct.units import FT, GRAIN, INCH, YARD
-from reconstruct.inputs.observations import Motor
+from reconstruct.physics.motor import Motor
 from reconstruct.physics.wind import ConstantWind
 from reconstruct.physics.wind import LayeredWind
 from reconstruct.physics.atmosphere import StationAtmosphere
@@ -135,6 +135,8 @@ class ExtendedPointMass:
     """
 
     def __init__(self, projectile, atmosphere, wind, gravity: float, setup: Setup, motor=None):
+        if motor is not None and motor.constant_thrust is None:   # the proxy burns at a constant rate
+            raise ValueError("the point-mass rocket proxy needs a constant-thrust Motor (Motor.from_mean)")
         self.p = projectile
         self.atm = atmosphere
         self.wind = wind
@@ -203,7 +205,7 @@ class ExtendedPointMass:
             mass = self.mass(t, idx)
             if np.any(boost):
                 e = u / np.maximum(speed, 1e-9)[:, None]
-                thrust = np.where(boost, self.motor.thrust * s.thrust_f[idx], 0.0) / mass
+                thrust = np.where(boost, self.motor.constant_thrust * s.thrust_f[idx], 0.0) / mass
                 d[:, 3:6] += thrust[:, None] * e
                 if self.motor.boost_lift_coefficient:
                     nrm = -e[:, 1:2] * e
@@ -962,7 +964,7 @@ def _rocket_case(effect, rng, second=None) -> dict:
     proj_doc = {"name": "122 mm cargo rocket (point-mass proxy)", "mass": "70 kg", "diameter": "122 mm",
                 "cd_table": ROCKET_CD, "length": "3.3 m"}
     proj = projectile_from_table(proj_doc, source="generator")
-    motor = Motor(17600.0, 2.3, 20.5, 0.005)
+    motor = Motor.from_mean(17600.0, 2.3, 20.5, boost_lift_coefficient=0.005)
     elev_deg = np.array([25.0, 25.0, 35.0, 35.0, 45.0, 45.0])
     S = elev_deg.size
     qe = np.radians(elev_deg)
@@ -1021,7 +1023,7 @@ def _rocket_case(effect, rng, second=None) -> dict:
     shots = [{"id": str(i + 1), "quadrant_elevation": f"{elev_deg[i]:.1f} deg"} for i in range(S)]
     doc = {"title": f"hidden {'+'.join(hidden) or 'nothing'} (rocket proxy)", "projectile": proj_doc,
            "launch": {"muzzle_velocity": "26.7 m/s"}, "atmosphere": {"model": "standard"},
-           "motor": {"thrust": "17600 N", "burn_time": "2.3 s", "propellant_mass": "20.5 kg",
+           "motor": {"mean_thrust": "17600 N", "burn_time": "2.3 s", "propellant_mass": "20.5 kg",
                      "boost_lift_coefficient": 0.005},
            "shots": shots}
     return {"session": doc, "rows": rows, "truth": truth}

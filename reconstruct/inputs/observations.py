@@ -46,6 +46,7 @@ from reconstruct.constants import G0
 from reconstruct import limits
 from reconstruct.errors import InputError
 from reconstruct.inputs.shot import Launch, _check_keys, parse_atmosphere, parse_launch, parse_projectile, parse_wind, read_toml
+from reconstruct.physics.motor import Motor, motor_from_table
 from reconstruct.units import to_si
 from reconstruct.physics.wind import ConstantWind, Wind
 from reconstruct.inputs.shot import referenced_files
@@ -91,19 +92,6 @@ class SigmaDefaults:
         if q == "v":
             return self.velocity + self.velocity_fraction * np.abs(value)
         return self.position + self.position_per_range * np.abs(distance)
-
-
-@dataclass
-class Motor:
-    """A rocket motor for the point-mass rocket proxy (seed 000): constant thrust along the air-relative
-    velocity for ``burn_time``, propellant burnt at a constant rate; ``boost_lift_coefficient`` is the mean
-    lift coefficient over the boost that the proxy applies normal to the path (the point mass has no angle
-    of attack of its own)."""
-
-    thrust: float            # N
-    burn_time: float         # s
-    propellant_mass: float   # kg
-    boost_lift_coefficient: float = 0.0
 
 
 @dataclass
@@ -334,26 +322,6 @@ def read_observations_csv(path, shot_ids: list[str], sigma: SigmaDefaults | None
     return obs
 
 
-def _parse_motor(t, source) -> Motor:
-    _check_keys(t, {"thrust", "burn_time", "propellant_mass", "boost_lift_coefficient"}, "motor", source)
-    for k in ("thrust", "burn_time", "propellant_mass"):
-        if k not in t:
-            raise InputError(source, f"motor.{k}", {"thrust": "a mean thrust such as '17600 N'",
-                                                     "burn_time": "a burning time such as '2.3 s'",
-                                                     "propellant_mass": "a mass such as '20.5 kg'"}[k], None)
-    thrust = to_si(t["thrust"], "force", field="motor.thrust", source=source)
-    tb = to_si(t["burn_time"], "time", field="motor.burn_time", source=source)
-    mp = to_si(t["propellant_mass"], "mass", field="motor.propellant_mass", source=source)
-    if not (thrust > 0 and tb > 0 and mp > 0):
-        raise InputError(source, "motor", "positive thrust, burn_time and propellant_mass", t)
-    for kind, v, k in (("thrust", thrust, "thrust"), ("burn_time", tb, "burn_time"), ("mass", mp, "propellant_mass")):
-        limits.check(kind, v, source=source, field=f"motor.{k}", typed=t[k])
-    cl = t.get("boost_lift_coefficient", 0.0)
-    if isinstance(cl, bool) or not isinstance(cl, (int, float)):
-        raise InputError(source, "motor.boost_lift_coefficient", "a bare number", cl)
-    return Motor(thrust, tb, mp, float(cl))
-
-
 def _parse_sigma(t, source) -> SigmaDefaults:
     _check_keys(t, {"t", "position", "position_per_range", "velocity", "velocity_fraction", "shot_velocity",
                     "shot_angle", "shot_thrust"}, "sigma", source)
@@ -430,7 +398,7 @@ def _session_from_dict(doc: dict, source: str | None = None, base_dir: Path | No
     launch = parse_launch(doc["launch"], source, need_qe=False)
     atmos = parse_atmosphere(doc.get("atmosphere"), source, base_dir)
     wind = parse_wind(doc.get("wind", {}), source)
-    motor = _parse_motor(doc["motor"], source) if "motor" in doc else None
+    motor = motor_from_table(doc["motor"], source, point_mass_proxy=True) if "motor" in doc else None
     sigma = _parse_sigma(doc["sigma"], source) if "sigma" in doc else SigmaDefaults()
     dt, gravity = None, G0
     if "model" in doc:
