@@ -45,7 +45,7 @@ import numpy as np
 from reconstruct.constants import G0
 from reconstruct import limits
 from reconstruct.errors import InputError
-from reconstruct.inputs.shot import Launch, _check_keys, parse_atmosphere, parse_launch, parse_projectile, parse_wind, read_toml
+from reconstruct.inputs.shot import Launch, check_keys, parse_atmosphere, parse_launch, parse_projectile, parse_wind, read_toml
 from reconstruct.physics.motor import Motor, motor_from_table
 from reconstruct.units import to_si
 from reconstruct.physics.wind import ConstantWind, Wind
@@ -323,7 +323,7 @@ def read_observations_csv(path, shot_ids: list[str], sigma: SigmaDefaults | None
 
 
 def _parse_sigma(t, source) -> SigmaDefaults:
-    _check_keys(t, {"t", "position", "position_per_range", "velocity", "velocity_fraction", "shot_velocity",
+    check_keys(t, {"t", "position", "position_per_range", "velocity", "velocity_fraction", "shot_velocity",
                     "shot_angle", "shot_thrust"}, "sigma", source)
     s = SigmaDefaults()
     if "t" in t:
@@ -391,7 +391,7 @@ def check_session_numerics(sess: Session, doc: dict) -> None:
 
 def _session_from_dict(doc: dict, source: str | None = None, base_dir: Path | None = None, *,
                        rows: list[dict] | None = None) -> Session:
-    _check_keys(doc, SESSION_KEYS, "(top level)", source)
+    check_keys(doc, SESSION_KEYS, "(top level)", source)
     proj = parse_projectile(doc, source, base_dir)
     if "launch" not in doc:
         raise InputError(source, "launch", "a [launch] table with muzzle_velocity", None)
@@ -402,7 +402,7 @@ def _session_from_dict(doc: dict, source: str | None = None, base_dir: Path | No
     sigma = _parse_sigma(doc["sigma"], source) if "sigma" in doc else SigmaDefaults()
     dt, gravity = None, G0
     if "model" in doc:
-        _check_keys(doc["model"], {"dt", "gravity"}, "model", source)
+        check_keys(doc["model"], {"dt", "gravity"}, "model", source)
         if "dt" in doc["model"]:
             dt = to_si(doc["model"]["dt"], "time", field="model.dt", source=source)
             if not dt > 0:
@@ -417,7 +417,7 @@ def _session_from_dict(doc: dict, source: str | None = None, base_dir: Path | No
     shots, seen = [], set()
     for j, s in enumerate(shots_doc):
         f = f"shots[{j}]"
-        _check_keys(s, {"id", "quadrant_elevation", "muzzle_velocity", "azimuth", "note"}, f, source)
+        check_keys(s, {"id", "quadrant_elevation", "muzzle_velocity", "azimuth", "note"}, f, source)
         if "id" not in s or isinstance(s["id"], bool) or not isinstance(s["id"], (str, int)):
             raise InputError(source, f + ".id", "a shot id (text or integer)", s.get("id"))
         sid = str(s["id"]).strip()

@@ -31,7 +31,7 @@ import numpy as np
 
 from reconstruct import limits
 from reconstruct.errors import InputError
-from reconstruct.inputs.shot import _check_keys, parse_atmosphere, parse_projectile, read_toml
+from reconstruct.inputs.shot import check_keys, parse_atmosphere, parse_projectile, read_toml
 from reconstruct.units import to_si
 import csv
 from reconstruct.projectiles import bullets as bdb
@@ -452,7 +452,7 @@ def _angle_in(t, key, prefix, source, lo, hi, what, required=True):
 def parse_evidence(t: dict, index: int, source) -> Evidence:
     prefix = f"evidence[{index}]"
     allowed = COMMON_EVIDENCE_KEYS | DIRECT_KEYS | ELLIPSE_KEYS
-    _check_keys(t, allowed, prefix, source)
+    check_keys(t, allowed, prefix, source)
     if "id" not in t or not isinstance(t["id"], str) or not t["id"].strip():
         raise InputError(source, f"{prefix}.id", "a name for this item, e.g. id = \"E1\"", t.get("id"))
     if "position" not in t:
@@ -557,7 +557,7 @@ def parse_constraints(t: dict | None, source, base_dir: Path | None = None) -> C
     prefix = "constraints"
     if t is None:
         raise InputError(source, "constraints", "a [constraints] table with ground_height and muzzle_height", None)
-    _check_keys(t, CONSTRAINT_KEYS, prefix, source)
+    check_keys(t, CONSTRAINT_KEYS, prefix, source)
     c = Constraints()
     if "terrain" in t:
         tv = t["terrain"]
@@ -611,7 +611,7 @@ def parse_constraints(t: dict | None, source, base_dir: Path | None = None) -> C
 def parse_wind(t: dict | None, source) -> Wind:
     if not t:
         return Wind()
-    _check_keys(t, WIND_KEYS, "wind", source)
+    check_keys(t, WIND_KEYS, "wind", source)
     w = Wind()
     w.speed = _q(t, "speed", "velocity", "wind", source, required=True, nonneg=True)
     limits.check("wind", w.speed, source=source, field="wind.speed", typed=t["speed"])
@@ -629,7 +629,7 @@ def parse_solver(t: dict | None, source) -> SolverSettings:
     s = SolverSettings()
     if not t:
         return s
-    _check_keys(t, SOLVER_KEYS, "solver", source)
+    check_keys(t, SOLVER_KEYS, "solver", source)
     if "samples" in t:
         if isinstance(t["samples"], bool) or not isinstance(t["samples"], int):
             raise InputError(source, "solver.samples", "an integer between 100 and 10 000 000", t["samples"])
@@ -672,11 +672,11 @@ def check_case_numerics(case: Case, doc: dict) -> None:
 
 
 def _case_from_dict(doc: dict, source: str | None = None, base_dir: Path | None = None) -> Case:
-    _check_keys(doc, CASE_KEYS, "(top level)", source)
+    check_keys(doc, CASE_KEYS, "(top level)", source)
     ct = doc.get("case")
     if ct is None:
         raise InputError(source, "case", "a [case] table with id and title", None)
-    _check_keys(ct, CASE_TABLE_KEYS, "case", source)
+    check_keys(ct, CASE_TABLE_KEYS, "case", source)
     for k in ("id", "title"):
         if not isinstance(ct.get(k), str) or not ct[k].strip():
             raise InputError(source, f"case.{k}", "a non-empty string", ct.get(k))
@@ -691,7 +691,7 @@ def _case_from_dict(doc: dict, source: str | None = None, base_dir: Path | None 
     lt = doc.get("launch")
     if lt is None:
         raise InputError(source, "launch", "a [launch] table with muzzle_velocity and muzzle_velocity_sigma", None)
-    _check_keys(lt, LAUNCH_KEYS, "launch", source)
+    check_keys(lt, LAUNCH_KEYS, "launch", source)
     mv = _q(lt, "muzzle_velocity", "velocity", "launch", source, required=True, positive=True)
     limits.check("muzzle_velocity", mv, source=source, field="launch.muzzle_velocity", typed=lt["muzzle_velocity"])
     if "muzzle_velocity_sigma" not in lt:
@@ -789,7 +789,7 @@ def load_case(path) -> Case:
     for b in (bid if isinstance(bid, list) else [bid]):
         if isinstance(b, str):
             try:
-                case.inputs.append(str(bullets._db_files()[bullets.resolve_id(b)]))
+                case.inputs.append(str(bullets.entry_path(b)))
             except KeyError:
                 pass
     if case.constraints.terrain is not None:

@@ -62,7 +62,9 @@ class Shot:
     warnings: list = field(default_factory=list)  # plausible-but-unusual inputs (reconstruct.limits)
 
 
-def _check_keys(table, allowed, prefix, source):
+def check_keys(table, allowed, prefix, source):
+    """``table`` must be a dict whose keys are all in ``allowed``: else an InputError naming ``prefix.key`` (every
+    input file's tables are read through it, so an unknown or misspelt field is never ignored)."""
     if not isinstance(table, dict):
         raise InputError(source, prefix, "a table", table)
     for key in table:
@@ -90,7 +92,7 @@ def parse_projectile(doc: dict, source: str | None, base_dir: Path | None) -> Pr
 
 
 def parse_launch(t: dict, source, *, need_qe=True) -> Launch:
-    _check_keys(t, {"muzzle_velocity", "quadrant_elevation", "azimuth", "muzzle_height", "latitude",
+    check_keys(t, {"muzzle_velocity", "quadrant_elevation", "azimuth", "muzzle_height", "latitude",
                     "muzzle_velocity_sigma", "muzzle_yaw", "muzzle_yaw_rate"}, "launch", source)
     if "muzzle_velocity" not in t:
         raise InputError(source, "launch.muzzle_velocity", "a speed such as '2800 ft/s'", None)
@@ -127,7 +129,7 @@ def checked(value, unit_kind: str, limit_kind: str, field_name: str, source, *, 
 
 
 def parse_wind(t: dict, source) -> Wind:
-    _check_keys(t, {"tail", "cross", "vertical", "layers", "by"}, "wind", source)
+    check_keys(t, {"tail", "cross", "vertical", "layers", "by"}, "wind", source)
     if "layers" in t:
         by = t.get("by", "range")
         if by not in ("range", "height"):
@@ -138,7 +140,7 @@ def parse_wind(t: dict, source) -> Wind:
                              t["layers"])
         for j, layer in enumerate(t["layers"]):
             f = f"wind.layers[{j}]"
-            _check_keys(layer, {"from", "tail", "cross", "vertical"}, f, source)
+            check_keys(layer, {"from", "tail", "cross", "vertical"}, f, source)
             if "from" not in layer:
                 raise InputError(source, f + ".from", f"the {by} where this layer starts, e.g. '0 m'", None)
             starts.append(checked(layer["from"], "length", "wind_layer_from", f + ".from", source))
@@ -157,7 +159,7 @@ def parse_wind(t: dict, source) -> Wind:
 
 
 def parse_model(t: dict, source) -> ModelSettings:
-    _check_keys(t, {"solver", "method", "dt", "rtol", "atol", "max_step", "step", "ranges", "max_range",
+    check_keys(t, {"solver", "method", "dt", "rtol", "atol", "max_step", "step", "ranges", "max_range",
                     "max_time", "gravity", "gravity_override"}, "model", source)
     m = ModelSettings()
     m.given = {k: (f"model.{k}", t[k]) for k in ("dt", "max_step", "max_time", "step", "ranges", "max_range") if k in t}
@@ -225,7 +227,7 @@ def shot_from_dict(doc: dict, source: str | None = None, base_dir: Path | None =
     """A Shot from a parsed SHOT.toml. Plausible-but-unusual values end up in ``Shot.warnings``; with
     ``check_numerics`` the [model] steps are judged against the flight (reconstruct.limits)."""
     with limits.collecting() as warns:
-        _check_keys(doc, SHOT_KEYS, "(top level)", source)
+        check_keys(doc, SHOT_KEYS, "(top level)", source)
         proj = parse_projectile(doc, source, base_dir)
         if "launch" not in doc:
             raise InputError(source, "launch", "a [launch] table with muzzle_velocity and quadrant_elevation", None)

@@ -201,7 +201,7 @@ def load_rocket(rocket_id: str, source: str | None = None, field_: str = "bullet
         bid = bullets.resolve_id(rocket_id)
     except KeyError:
         raise InputError(source, field_, "a rocket id from bullets_db/ (e.g. rocket-122mm-cargo)", rocket_id) from None
-    return rocket_from_entry(bullets.raw(bid), str(bullets._db_files()[bid]))
+    return rocket_from_entry(bullets.raw(bid), str(bullets.entry_path(bid)))
 
 
 def rocket_for_projectile(projectile) -> Rocket | None:
