@@ -15,7 +15,7 @@ import numpy as np
 from reconstruct.projectiles import bullets
 from reconstruct.physics.atmosphere import StandardAtmosphere
 from reconstruct.flight.integrate import Event, integrate
-from reconstruct.flight.shot_path import initial_state
+from reconstruct.flight.shot_path import muzzle_state
 from reconstruct.flight.solvers import point_mass_fast as fast
 from reconstruct.flight.solvers.point_mass import PointMass
 
@@ -37,7 +37,7 @@ def reference():
     model = PointMass(p, StandardAtmosphere())
     ev = [Event(f"x{x}", lambda t, y, i, x=x: y[:, 0] - x, direction=1) for x in STATIONS]
     ev.append(Event("end", lambda t, y, i: y[:, 0] - 1001.0, terminal=True, direction=1))
-    sol = integrate(model, 0.0, initial_state(MV, 0.0), 5.0, method="dopri5", rtol=1e-12, atol=1e-12,
+    sol = integrate(model, 0.0, muzzle_state(MV, 0.0), 5.0, method="dopri5", rtol=1e-12, atol=1e-12,
                     max_step=0.002, events=ev)
     return {x: sol.events[f"x{x}"].y[0] for x in STATIONS}
 
@@ -77,7 +77,7 @@ def main():
           f"v@1000 {np.linalg.norm(ref[1000.0][3:]):.4f} m/s")
     print(f"\n{'engine':42s} {'N':>7s} {'time':>10s} {'traj/s':>11s}")
     for N in (1, 1000, 100_000):
-        y0 = initial_state(MV, 0.0, N)
+        y0 = muzzle_state(MV, 0.0, N)
         if fast.available():
             dt = timeit(lambda y0=y0: fast.crossings(p, atm, y0, STATIONS, dt=0.015), 3 if N > 1000 else 30)
             print(f"{'reconstruct compiled RK4 15 ms':42s} {N:7d} {dt * 1e3:8.3f}ms {N / dt:11.0f}")
@@ -91,7 +91,7 @@ def main():
         run, vals = pr
         dt = timeit(run, 30)
         print(f"{'py-ballisticcalc cythonized_rk4 (1 call)':42s} {1:7d} {dt * 1e3:8.3f}ms {1 / dt:11.0f}")
-    t, y = fast.crossings(p, atm, initial_state(MV, 0.0), STATIONS, dt=0.015) if fast.available() else (None, None)
+    t, y = fast.crossings(p, atm, muzzle_state(MV, 0.0), STATIONS, dt=0.015) if fast.available() else (None, None)
     print("\nagreement at 500 m and 1000 m")
     for j, x in enumerate(STATIONS):
         line = f"  {x:6.0f} m  ref drop {ref[x][1]:10.5f} m  v {np.linalg.norm(ref[x][3:]):9.4f} m/s"

@@ -6,7 +6,7 @@ import pytest
 from reconstruct.projectiles import bullets
 from reconstruct.physics.atmosphere import StandardAtmosphere, StationAtmosphere
 from reconstruct.flight.integrate import Event, integrate
-from reconstruct.flight.shot_path import initial_state
+from reconstruct.flight.shot_path import muzzle_state
 from reconstruct.flight.solvers import point_mass_fast as fast
 from reconstruct.flight.solvers.point_mass import PointMass
 from reconstruct.physics.wind import ConstantWind
@@ -26,7 +26,7 @@ def reference(p, atm, y0, X, wind=(0.0, 0.0, 0.0)):
 def test_fast_engine_matches_tight_reference(qe_deg):
     p = bullets.load("litz-308-175-smk-g7")
     atm = StandardAtmosphere()
-    y0 = initial_state(792.48, np.radians(qe_deg), 3)
+    y0 = muzzle_state(792.48, np.radians(qe_deg), 3)
     y0[1, 3:] *= 0.97
     y0[2, 5] = 2.0
     X = [500.0, 1000.0]
@@ -43,7 +43,7 @@ def test_fast_engine_wind_and_station_atmosphere():
     # a single-BC bullet: a banded BC has steps in Cd that no fixed-step method crosses at 4th order
     p = bullets.load("litz-308-175-smk-g7")
     atm = StationAtmosphere(1500.0, 84000.0, 278.15, 60.0)
-    y0 = initial_state(853.0, np.radians(3.0), 2)
+    y0 = muzzle_state(853.0, np.radians(3.0), 2)
     wind = (2.0, 0.0, -3.0)
     ref_y, _ = reference(p, atm, y0, [300.0, 900.0], wind)
     t, y = fast.crossings(p, atm, y0, [300.0, 900.0], dt=0.01, wind=wind)
@@ -54,7 +54,7 @@ def test_parallel_kernel_agrees_with_serial():
     """Batches above 128 run on the parallel (fastmath) kernel: the same answers to far below a micrometre."""
     p = bullets.load("litz-308-175-smk-g7")
     atm = StandardAtmosphere()
-    y0 = initial_state(np.linspace(760.0, 820.0, 300), np.radians(0.8), 300)
+    y0 = muzzle_state(np.linspace(760.0, 820.0, 300), np.radians(0.8), 300)
     t_par, y_par = fast.crossings(p, atm, y0, [500.0, 1000.0], dt=0.015)
     t_ser, y_ser = fast.crossings(p, atm, y0[:100], [500.0, 1000.0], dt=0.015)
     np.testing.assert_allclose(y_par[:100], y_ser, atol=1e-7)

@@ -10,7 +10,9 @@ from reconstruct.flight.integrate import Event
 from reconstruct.flight.trajectory import Trajectory, summarize
 from reconstruct.inputs.shot import Shot
 
-def initial_state(mv, qe, n=1) -> np.ndarray:
+def muzzle_state(mv, qe, n=1) -> np.ndarray:
+    """(n, 6) point-mass states (x, y, z, vx, vy, vz) at the muzzle: at the origin, speed ``mv`` at the elevation
+    ``qe`` (the 6-DOF's rigid-body start is reconstruct.flight.solvers.six_dof.initial_state)."""
     mv = np.broadcast_to(np.asarray(mv, float), (n,))
     qe = np.broadcast_to(np.asarray(qe, float), (n,))
     y0 = np.zeros((n, 6))

@@ -10,7 +10,7 @@ from reconstruct.flight.integrate import Event, integrate
 from reconstruct.inputs.shot import Shot
 from reconstruct.flight.solvers.flat_fire import FlatFire, FlatFireAnalytic
 from reconstruct.flight.solvers.point_mass import PointMass, PointMass2D
-from reconstruct.flight.shot_path import (account_for_requests, end_depth, ground_stated, initial_state, mach_plain,
+from reconstruct.flight.shot_path import (account_for_requests, end_depth, ground_stated, muzzle_state, mach_plain,
                                           output_times, requested_extent, standard_events, to_trajectory)
 from reconstruct.flight.trajectory import Trajectory, summarize
 from reconstruct.flight.solvers import point_mass_fast as fast
@@ -54,7 +54,7 @@ def simulate(shot: Shot) -> Trajectory:
     if _compiled_eligible(shot):
         return _simulate_compiled(shot)
     model = build_model(shot)
-    y0 = initial_state(shot.launch.muzzle_velocity, shot.launch.quadrant_elevation)
+    y0 = muzzle_state(shot.launch.muzzle_velocity, shot.launch.quadrant_elevation)
     events = standard_events(shot)
     m = shot.model
     method = "dopri5" if m.method == "auto" else m.method
@@ -109,7 +109,7 @@ def _simulate_compiled(shot: Shot) -> Trajectory:
     w = shot.wind
     extent = requested_extent(shot)
     max_range = np.inf if extent is None else extent
-    y0 = initial_state(shot.launch.muzzle_velocity, shot.launch.quadrant_elevation)[0]
+    y0 = muzzle_state(shot.launch.muzzle_velocity, shot.launch.quadrant_elevation)[0]
     h = end_depth(shot)
     T, Y = fast.path(shot.projectile, shot.atmosphere, y0, dt=m.dt, t_max=m.max_time, x_max=max_range,
                      y_floor=-h, wind=(w.tail, w.vertical, w.cross), gravity=m.gravity)

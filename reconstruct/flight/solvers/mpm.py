@@ -25,7 +25,7 @@ import numpy as np
 from reconstruct.physics import aero as aeromod
 from reconstruct.errors import InputError
 from reconstruct.flight.integrate import integrate
-from reconstruct.flight.shot_path import initial_state, standard_events, to_trajectory
+from reconstruct.flight.shot_path import muzzle_state, standard_events, to_trajectory
 from reconstruct.flight.trajectory import Trajectory
 from reconstruct.flight.solvers.point_mass import G0, earth_rotation_shot_frame
 from reconstruct.physics.stability import linear_theory, spin_rate
@@ -136,7 +136,7 @@ def simulate_mpm(shot, aero=None, *, form_factor=1.0, lift_factor=1.0, magnus_fa
             raise InputError(shot.source, "projectile.twist", "a twist (MPM needs the spin)", None)
         spin = spin_rate(v0, shot.projectile.twist)
     y0 = np.zeros((1, 7))
-    y0[:, :6] = initial_state(v0, shot.launch.quadrant_elevation)
+    y0[:, :6] = muzzle_state(v0, shot.launch.quadrant_elevation)
     y0[:, 6] = spin
     m = shot.model
     sol = integrate(model, 0.0, y0, m.max_time, method=m.method, dt=m.dt, rtol=m.rtol, atol=m.atol,
