@@ -92,7 +92,7 @@ def case_inputs(doc: dict, source, base_dir: Path | None = None) -> list[str]:
     for b in (bid if isinstance(bid, list) else [bid]):
         if isinstance(b, str):
             try:
-                out.append(str(bullets._db_files()[bullets.resolve_id(b)]))
+                out.append(str(bullets.entry_path(b)))
             except KeyError:
                 pass
     if case.constraints.terrain is not None:
@@ -443,8 +443,9 @@ class Cancelled(Exception):
 
 
 @dataclass
-class SolveResult:
-    """What the Solve screen shows, whichever solver produced it."""
+class SolveOutcome:
+    """What the Solve screen shows, whichever solver produced it (the library's own result, e.g. a
+    reconstruct.inverse.SolveResult, is kept in ``raw``)."""
     rows: list[tuple[str, str, str, str]]        # (quantity, estimate, region low, region high)
     level: float | None                          # credible level of the region
     samples_enu: np.ndarray                      # (n, 3) shooter positions (weighted), may be empty
@@ -464,7 +465,7 @@ class SolveResult:
 
 
 def solve_case(doc: dict, *, samples: int, seed: int | None, progress: Callable[[float, str], None] | None = None,
-               source: str | None = None, base_dir: Path | None = None, edited: bool = False) -> SolveResult:
+               source: str | None = None, base_dir: Path | None = None, edited: bool = False) -> SolveOutcome:
     """Run the inverse solver on a case document. ``progress(fraction, stage)`` may raise Cancelled to stop."""
     case = parse_case(doc, source, base_dir)
     saved = bool(source and Path(source).is_file() and not edited and _plain(doc) == read_doc(source))
@@ -481,7 +482,7 @@ _STAGES = {"sampling the evidence": (0.0, 0.02), "predictor table": (0.02, 0.25)
            "predictor table (fine)": (0.3, 0.45), "backward paths": (0.45, 0.95), "straight-line estimate": (0.95, 1.0)}
 
 
-def _solve_with_inverse(inv, case, samples, seed, progress) -> SolveResult:
+def _solve_with_inverse(inv, case, samples, seed, progress) -> SolveOutcome:
     done = [0.0]
 
     def prog(stage, frac):
@@ -498,7 +499,7 @@ def _solve_with_inverse(inv, case, samples, seed, progress) -> SolveResult:
     return _from_inverse_result(inv, case, res)
 
 
-def _from_inverse_result(inv, case, res) -> SolveResult:
+def _from_inverse_result(inv, case, res) -> SolveOutcome:
     js = res.summary
     sol = res.solutions
     ev = np.array([e.position for e in case.evidence])
@@ -512,8 +513,8 @@ def _from_inverse_result(inv, case, res) -> SolveResult:
         rows += [("reason", r, "", "") for r in res.reasons]
         if st is not None:
             rows.append(("straight line E,N,U (m)", ", ".join(_fmt(x) for x in st), "", ""))
-        return SolveResult(rows, None, np.empty((0, 3)), np.empty(0), None, st, [], ev, ids,
-                           solver="reconstruct.inverse", notes=notes, raw=res, case=case, json=js)
+        return SolveOutcome(rows, None, np.empty((0, 3)), np.empty(0), None, st, [], ev, ids,
+                            solver="reconstruct.inverse", notes=notes, raw=res, case=case, json=js)
     sh = js["shooter"]
     iv = sh["intervals"]
     reg = sh["region"]
@@ -552,7 +553,7 @@ def _from_inverse_result(inv, case, res) -> SolveResult:
     samples = np.stack([sol["e_m"][ok], sol["n_m"][ok], sol["u_m"][ok]], 1)
     outlines = [inv.ellipse_outline(p) for p in reg["parts"]] if hasattr(inv, "ellipse_outline") else []
     paths = candidate_paths(inv, res, w)
-    return SolveResult(rows, reg.get("level"), samples, w[ok], pos, st, paths, ev, ids, solver="reconstruct.inverse",
+    return SolveOutcome(rows, reg.get("level"), samples, w[ok], pos, st, paths, ev, ids, solver="reconstruct.inverse",
                        notes=notes, raw=res, case=case, json=js, region_outlines=outlines)
 
 
@@ -578,7 +579,7 @@ def _fmt(v, spec=".1f"):
         return str(v)
 
 
-def case_provenance(result: SolveResult) -> dict:
+def case_provenance(result: SolveOutcome) -> dict:
     """Provenance as `reconstruct solve` writes it (inputs' SHA-256, seed, settings, time)."""
     case = result.case
     raw = result.raw
@@ -601,12 +602,12 @@ def case_provenance(result: SolveResult) -> dict:
 EDITED_DOC = "(the case as edited in the TUI, not saved)"
 
 
-def case_report(result: SolveResult, doc_source: str | None = None) -> str:
+def case_report(result: SolveOutcome, doc_source: str | None = None) -> str:
     """The Markdown report of reconstruct.output.case_report (the same as `reconstruct solve --report`)."""
     return markdown(result.raw, case_provenance(result))
 
 
-def export_case_rrd(result: SolveResult, path, report_text: str | None = None) -> Path:
+def export_case_rrd(result: SolveOutcome, path, report_text: str | None = None) -> Path:
     """The recording of reconstruct.output.recording_case (the same as `reconstruct solve --rrd`)."""
     prov = case_provenance(result)
     text = report_text if report_text is not None else case_report(result)

@@ -39,7 +39,7 @@ class SolveScreen(Screen):
 
     def __init__(self) -> None:
         super().__init__()
-        self.result: adapters.SolveResult | None = None
+        self.result: adapters.SolveOutcome | None = None
         self.worker: Worker | None = None
 
     def compose(self) -> ComposeResult:
@@ -165,7 +165,7 @@ class SolveScreen(Screen):
         s.set_class(bad, "-bad")
 
     # -- results ---------------------------------------------------------------------------------------------
-    def show_result(self, res: adapters.SolveResult) -> None:
+    def show_result(self, res: adapters.SolveOutcome) -> None:
         self.result = res
         self.app.last_result = res
         self.query_one("#progress", ProgressBar).update(progress=1.0)
@@ -178,7 +178,7 @@ class SolveScreen(Screen):
         self._status(f"done: {res.solver}, {lvl}{note}")
         self._plot(res)
 
-    def _plot(self, res: adapters.SolveResult) -> None:
+    def _plot(self, res: adapters.SolveOutcome) -> None:
         plan, side = [], []
         ev = res.evidence_enu
         ref = ev[0] if ev is not None and len(ev) else np.zeros(3)
