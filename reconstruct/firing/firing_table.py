@@ -32,6 +32,8 @@ from reconstruct.projectiles.rocket import rocket_for_projectile
 from reconstruct import limits
 from reconstruct.flight.integrate import Event, integrate
 from reconstruct.projectiles.rocket import Factors
+from reconstruct.flight.solvers.point_mass import PointMass
+from reconstruct.physics.environment import Environment
 import csv
 import io
 
@@ -185,34 +187,6 @@ def _perturbed_inputs(n_el: int, mv: float, T0: float):
     return tile(dv), tile(wind), tile(dens), tile(snd), B
 
 
-class _PointMassFT:
-    """Point-mass rhs with per-trajectory wind offset, density and sound-speed scales, drag factor."""
-
-    def __init__(self, shot, wind_offset, dens, snd, drag):
-        from reconstruct.flight.solvers.point_mass import PointMass  # deferred: heavy (scipy)
-        self.pm = PointMass(shot.projectile, shot.atmosphere, shot.wind, shot.model.gravity, shot.launch.latitude,
-                            shot.launch.azimuth, wind_offset=wind_offset)
-        self.dens, self.snd, self.drag = dens, snd, drag
-        self.atm = shot.atmosphere
-
-    def __call__(self, t, y, idx):
-        pm = self.pm
-        u = pm.air_velocity(y, idx)
-        speed = np.sqrt(np.einsum("ij,ij->i", u, u))
-        rho, a = self.atm.density_and_sound_speed(self.atm.altitude_m + y[:, 1])
-        rho = rho * self.dens[idx]
-        a = a * self.snd[idx]
-        cd = pm.projectile.drag.cd(speed / a)
-        k = pm._k0 * rho * cd * speed * self.drag[idx]
-        d = np.empty_like(y)
-        d[:, 0:3] = y[:, 3:6]
-        d[:, 3:6] = -k[:, None] * u
-        d[:, 4] -= pm.gravity
-        if pm.latitude is not None:
-            d[:, 3:6] -= 2.0 * np.cross(pm.omega, y[:, 3:6])
-        return d
-
-
 def _station_temperature(atm) -> float:
     try:
         return float(atm.station_state().temperature_K)
@@ -252,7 +226,9 @@ def compute(shot, spec: FiringTableSpec, progress=None) -> dict:
         v0 = mv + dv
         y0[:, 3] = v0 * np.cos(qe)
         y0[:, 4] = v0 * np.sin(qe)
-        rhs = _PointMassFT(shot, wind, dens, snd, np.asarray(f.drag, float))
+        # the one point-mass derivative, the perturbations as its per-trajectory parameters
+        rhs = PointMass.in_environment(shot.projectile, Environment.of_shot(shot), wind_offset=wind, density_scale=dens,
+                                       sound_scale=snd, drag_scale=np.asarray(f.drag, float))
         m = shot.model
         events = [Event("apex", lambda t, y, i: y[:, 4], direction=-1),
                   Event("level", lambda t, y, i: y[:, 1], terminal=True, direction=-1)]

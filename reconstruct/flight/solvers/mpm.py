@@ -27,9 +27,9 @@ from reconstruct.errors import InputError
 from reconstruct.flight.integrate import integrate
 from reconstruct.flight.shot_path import muzzle_state, standard_events, to_trajectory
 from reconstruct.flight.trajectory import Trajectory
-from reconstruct.flight.solvers.point_mass import G0, earth_rotation_shot_frame
+from reconstruct.constants import G0
+from reconstruct.physics.environment import Environment
 from reconstruct.physics.stability import linear_theory, spin_rate
-from reconstruct.physics.wind import ConstantWind
 
 
 def litz_spin_drift(sg: float, tof) -> np.ndarray:
@@ -57,9 +57,8 @@ class ModifiedPointMass:
         self.d = self.aero.diameter
         self.S = math.pi * self.d ** 2 / 4
         self.grid, self.vals = self.aero.packed()
-        self.omega = (earth_rotation_shot_frame(self.latitude, self.azimuth) if self.latitude is not None
-                      else np.zeros(3))
-        self._calm = self.wind is None or (isinstance(self.wind, ConstantWind) and self.wind.is_calm)
+        self.env = Environment(self.atmosphere, self.wind, self.gravity, self.latitude, self.azimuth)
+        self.omega = self.env.omega
         if self.drag_curve is None and "CD0" not in self.aero.tables:
             raise ValueError("MPM: the aero set has no CD0 table; give drag_curve")
 
@@ -67,13 +66,10 @@ class ModifiedPointMass:
         return aeromod.AeroSet.lookup_packed(self.grid, self.vals, mach)
 
     def air_velocity(self, y):
-        u = y[:, 3:6].copy()
-        if not self._calm:
-            u -= self.wind.velocity(y[:, 0:3])
-        return u
+        return self.env.air_velocity(y)
 
     def mach(self, y, idx=None):
-        _, a = self.atmosphere.density_and_sound_speed(self.atmosphere.altitude_m + y[:, 1])
+        _, a = self.env.air(y[:, 1])
         return np.linalg.norm(self.air_velocity(y), axis=1) / a
 
     def terms(self, y):
@@ -82,15 +78,15 @@ class ModifiedPointMass:
         u = self.air_velocity(y)
         V2 = np.einsum("ij,ij->i", u, u)
         V = np.sqrt(V2)
-        rho, a = self.atmosphere.density_and_sound_speed(self.atmosphere.altitude_m + y[:, 1])
+        rho, a = self.env.air(y[:, 1])
         mach = V / a
         C = self._coeffs(mach)
         p = y[:, 6]
         cd0 = self.drag_curve.cd(mach) if self.drag_curve is not None else C[:, A["CD0"]]
         k = rho * self.S / (2 * self.mass)
         base = -(k * self.form_factor * cd0 * V)[:, None] * u
-        base[:, 1] -= self.gravity
-        if self.latitude is not None:
+        base[:, 1] -= self.env.gravity
+        if self.env.coriolis:
             base -= 2.0 * np.cross(self.omega, y[:, 3:6])
         coef = 2 * self.aero.ix * p / (rho * self.S * self.d * V2 * V2 * C[:, A["CM_alpha0"]])
         lift_k = (k * self.lift_factor * C[:, A["CL_alpha"]] * V2)[:, None]

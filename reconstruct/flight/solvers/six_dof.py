@@ -37,7 +37,7 @@ numba kernel (fixed-step RK4 loop compiled once, cached on disk) for speed.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -45,11 +45,10 @@ from reconstruct.physics import aero as aeromod
 from reconstruct.errors import InputError
 from reconstruct.flight.integrate import integrate
 from reconstruct.flight.trajectory import Trajectory, summarize
-from reconstruct.flight.solvers.point_mass import G0, earth_rotation_shot_frame
+from reconstruct.physics.environment import Environment  # noqa: F401 -- the one environment; re-exported here
 from reconstruct.flight.integrate import Event
 from reconstruct.physics.stability import linear_theory
 from reconstruct.projectiles.rocket import rocket_for_projectile
-from reconstruct.physics.wind import ConstantWind, LayeredWind
 from reconstruct.projectiles.rocket import Factors
 from reconstruct.physics.stability import spin_rate
 
@@ -66,45 +65,6 @@ except Exception:  # pragma: no cover
 
 STATE = ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r")
 I_CD0, I_CDD2, I_CLA, I_CLA2, I_CMA0, I_CMA2, I_CMQ, I_CLP, I_CMPA, I_CNPA = range(10)
-
-
-# ---------------------------------------------------------------------------------------------------
-# Environment tables (shared by both engines)
-# ---------------------------------------------------------------------------------------------------
-@dataclass
-class Environment:
-    """Atmosphere on an altitude grid, wind as constant/layers, gravity, Earth rotation: plain arrays."""
-
-    z0: float
-    dz: float
-    rho: np.ndarray
-    a: np.ndarray
-    wind_kind: int                 # 0 constant, 1 layers by range, 2 layers by height
-    wind_starts: np.ndarray
-    wind_vecs: np.ndarray          # (L, 3)
-    gravity: float = G0
-    omega: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    coriolis: bool = False
-
-    @classmethod
-    def from_shot_parts(cls, atmosphere, wind=None, gravity=G0, latitude=None, azimuth=0.0,
-                        z_span=(-1000.0, 12000.0), dz=2.0):
-        alt0 = atmosphere.altitude_m
-        z = np.arange(alt0 + z_span[0], alt0 + z_span[1] + dz, dz)
-        rho, a = atmosphere.density_and_sound_speed(z)
-        if wind is None or (isinstance(wind, ConstantWind) and wind.is_calm):
-            kind, starts, vecs = 0, np.zeros(1), np.zeros((1, 3))
-        elif isinstance(wind, ConstantWind):
-            kind, starts, vecs = 0, np.zeros(1), np.array([[wind.tail, wind.vertical, wind.cross]], float)
-        elif isinstance(wind, LayeredWind):
-            kind = 1 if wind.by == "range" else 2
-            starts, vecs = np.asarray(wind.starts, float), np.asarray(wind.vectors, float)
-        else:
-            raise ValueError(f"6-DOF: wind of type {type(wind).__name__} is not supported")
-        om = earth_rotation_shot_frame(latitude, azimuth) if latitude is not None else np.zeros(3)
-        # altitudes in the tables are relative to the muzzle: z0 is the muzzle-relative start
-        return cls(float(z[0] - alt0), float(dz), np.asarray(rho, float), np.asarray(a, float), kind, starts, vecs,
-                   float(gravity), om, latitude is not None)
 
 
 def _pack(aero: aeromod.AeroSet, mass: float, env: Environment):
