@@ -1,7 +1,7 @@
 """Diagnosis: hidden effects it must name and recover, a null case, two effects, indistinguishable effects,
 the CLI (JSON on stdout, report, model file, recording, exit code 2 on bad sessions), and the table API.
 
-The data come from reconstruct.diagnosis.effects.hidden_effect_case: a truth computed by an independent path (core
+The data come from reconstruct.diagnosis.synthetic.hidden_effect_case: a truth computed by an independent path (core
 PointMass + DOPRI5 at 1e-10, layered winds, the true station air, earth rotation, a yaw-of-repose spin-drift
 truth, per-shot muzzle-velocity and angle jitter, noise at the stated sigmas).
 """
@@ -16,7 +16,8 @@ import typer
 from typer.testing import CliRunner
 
 from reconstruct.diagnosis.diagnose import diagnose, diagnose_table
-from reconstruct.diagnosis.effects import BULLET_EFFECTS, CATALOGUE, ROCKET_EFFECTS, hidden_effect_case
+from reconstruct.diagnosis.effects import CATALOGUE
+from reconstruct.diagnosis.synthetic import BULLET_EFFECTS, ROCKET_EFFECTS, hidden_effect_case
 from reconstruct.inputs.observations import session_from_dict
 
 ROOT = Path(__file__).resolve().parent.parent

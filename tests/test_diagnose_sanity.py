@@ -1,6 +1,6 @@
 """The diagnosis judges its own fit and places observations as the data say (issue 9 item 5, issue 16 item 2:
 S1-S5, S14, M9). Sessions are built from the shipped example cases/sessions/radar_308_crosswind (a 2.64 m/s
-crosswind nobody wrote down) and from reconstruct.diagnosis.effects.hidden_effect_case; small --effects lists and no
+crosswind nobody wrote down) and from reconstruct.diagnosis.synthetic.hidden_effect_case; small --effects lists and no
 held-out folds keep every test to a few seconds.
 """
 
@@ -17,7 +17,7 @@ from typer.testing import CliRunner
 
 from reconstruct.diagnosis.diagnose import check_step, diagnose
 from reconstruct.output.diagnose_report import markdown
-from reconstruct.diagnosis.effects import hidden_effect_case
+from reconstruct.diagnosis.synthetic import hidden_effect_case
 from reconstruct.errors import InputError
 from reconstruct.inputs.observations import (ANCHORS, PLACED_BY_AT, PLACED_BY_ONLY, PLACED_BY_SIGMAS, SigmaDefaults,
                                       load_session, parse_observation_rows, read_observations_csv,

@@ -19,19 +19,42 @@ DESIGN_NAMES = ["drag_scale", "drag_mach_shape", "muzzle_velocity_offset", "air_
 
 
 def test_every_design_name_is_in_the_catalogue_with_signature_and_bounds():
+    assert list(CATALOGUE) == DESIGN_NAMES
     for n in DESIGN_NAMES:
         e = CATALOGUE[n]
         assert e.signature and e.title
-        if not e.discrete and not callable(e.params):
-            for p in e.params:
-                assert p.lo < 0 <= p.hi or p.lo < p.hi
+        if e.discrete:   # a unit slip: real mix-ups only (a factor 1 would be no slip)
+            opts = e.all_options()
+            assert opts and all(o.factor > 0 and not math.isclose(o.factor, 1.0) for o in opts), n
+            continue
+        for p in e.all_params():
+            # the nominal model (every parameter 0) lies strictly inside the bounds, so the screening starts
+            # there, and a finite-difference step is small against the span
+            assert p.lo < 0.0 < p.hi, (n, p)
+            assert 0 < p.step <= (p.hi - p.lo) / 100, (n, p)
+
+
+#: the parameter each effect's hidden-effect magnitudes are drawn for (spin drift: the truth's lift factor)
+MAGNITUDE_PARAM = {"drag_mach_shape": "slope_per_mach", "drag_factor_vs_elevation": "k0", "spin_drift": None}
+
+
+def test_hidden_effect_magnitudes_can_be_fitted_within_the_bounds():
+    for n, e in CATALOGUE.items():
+        if e.discrete:
+            assert e.magnitudes is None, n
+            continue
+        lo, hi = e.magnitudes
+        assert 0 < lo <= hi, n
+        name = MAGNITUDE_PARAM.get(n, e.all_params()[0].name)
+        if name is None:
+            continue
+        (p,) = [q for q in e.all_params() if q.name == name]
+        # a drawn value of either sign, with room for its standard error, is inside the fit's bounds
+        assert p.lo < -1.2 * hi and 1.2 * hi < p.hi, (n, p, e.magnitudes)
 
 
 def _setup(n=1, **kw):
-    z = np.zeros(n)
-    st = Setup(n, np.zeros(n, int), np.zeros(n, int), np.full(n, 800.0), np.full(n, 0.01), np.full(n, 0.01), z.copy(),
-               np.full(n, math.radians(90)), np.ones(n), np.ones(n), z.copy(), 2.3, np.ones(n), np.zeros((n, 3)),
-               np.full(n, np.nan), z.copy(), np.ones(n), np.ones(n), np.ones(n), z.copy(), np.ones(n), np.ones(n))
+    st = Setup.neutral(mv=np.full(n, 800.0), qe=np.full(n, 0.01), azimuth=np.full(n, math.radians(90)), mach_ref=2.3)
     for k, v in kw.items():
         getattr(st, k)[...] = v
     return st

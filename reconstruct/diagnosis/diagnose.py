@@ -495,7 +495,7 @@ def screen(prob: Problem, base: Fit, candidates: list[str]) -> dict:
                 plan.append((name, "option", i, len(cfgs), None, spec))
                 cfgs.append(spec.config(base.p, ctx))
             continue
-        starts = e.start(ctx) if e.start else [np.zeros(len(e.param_list(ctx)))]
+        starts = e.starts(ctx)
         spec = Spec(base.spec.names + (name,), dict(base.spec.discrete))
         for s0 in starts:
             p = np.concatenate([base.p, s0])
@@ -698,6 +698,14 @@ def _gain_block(prob: Problem, raw_nom, raw_ext) -> dict:
     return out
 
 
+def check_candidate_effects(session: Session) -> None:
+    """The session's ``candidate_effects`` are catalogue names (checked here, before any work, and not where the
+    session is read: inputs/ does not import diagnosis/)."""
+    for j, c in enumerate(session.candidate_effects or []):
+        if c not in CATALOGUE:
+            raise InputError(session.source, f"candidate_effects[{j}]", "one of " + ", ".join(CATALOGUE), c)
+
+
 def diagnose(session: Session, *, effects: list[str] | None = None, threshold: float = DEFAULT_THRESHOLD,
              max_effects: int = 3, refine_top: int = 3, loso: bool = True, progress=None,
              seed: int | None = None, _excluded: list | None = None, _keep: np.ndarray | None = None,
@@ -709,6 +717,7 @@ def diagnose(session: Session, *, effects: list[str] | None = None, threshold: f
     say = progress or (lambda msg: None)
     if isinstance(threshold, float) and math.isnan(threshold):   # NaN would accept every candidate
         check_threshold(threshold)
+    check_candidate_effects(session)
     if _step is None:
         ev, step = check_step(session, say)
     else:

@@ -31,16 +31,11 @@ from pathlib import Path
 
 import numpy as np
 
-from reconstruct.diagnosis.effects import CATALOGUE
+from reconstruct.diagnosis.effects import CATALOGUE, ExtendedPointMass, Setup, ShotChange
 from reconstruct.errors import InputError
 from reconstruct.units import to_si
 from reconstruct.output.report import atomic_write_text
 from reconstruct.inputs.shot import read_toml
-from reconstruct.diagnosis.effects import Context
-from reconstruct.diagnosis.effects import _drag_elev_params
-from reconstruct.physics.drag import GRID_STEP, DragCurve
-from reconstruct.inputs.observations import constant_wind_plus
-from reconstruct.diagnosis.effects import ExtendedPointMass, Setup
 from reconstruct.flight.integrate import integrate
 from reconstruct.flight.shot_path import standard_events, to_trajectory
 from reconstruct.inputs.shot import Launch, Shot
@@ -48,10 +43,6 @@ from reconstruct.physics.wind import ConstantWind
 from reconstruct.limits import number
 
 KIND_OF_UNIT = {"m/s": "velocity", "s": "time", "rad": "angle", "m": "length"}
-SIMULATION_SIDE = {"drag_scale", "drag_mach_shape", "muzzle_velocity_offset", "air_density", "range_wind",
-                   "crosswind", "vertical_wind", "coriolis", "spin_drift", "launch_angle_bias", "azimuth_bias",
-                   "angle_unit_slip", "velocity_unit_slip", "mass_unit_slip", "thrust_factor", "lift_factor",
-                   "drag_factor_vs_elevation"}
 
 
 @dataclass
@@ -173,7 +164,7 @@ def read_model_file(path) -> ModelExtension:
             fac = e["factor"]
             if isinstance(fac, bool) or not isinstance(fac, (int, float)) or not fac > 0 or not math.isfinite(fac):
                 raise InputError(src, f + ".factor", "a positive number", fac)
-            factors = sorted({o.factor for o in _options(name)})
+            factors = sorted({o.factor for o in eff.all_options()})
             if factors and not any(math.isclose(fac, o, rel_tol=1e-6) for o in factors):
                 raise InputError(src, f + ".factor", "one of the unit-slip factors of " + name + ": "
                                  + ", ".join(f"{o:.6g}" for o in factors), fac)
@@ -186,7 +177,7 @@ def read_model_file(path) -> ModelExtension:
         if not isinstance(pars, dict) or not pars:
             raise InputError(src, f + ".parameters", "an inline table of parameter = value (at least one)", pars)
         vals = {}
-        known = {p.name: p for p in _all_params(name)}
+        known = {p.name: p for p in eff.all_params()}
         for k, v in pars.items():
             if k not in known:
                 raise InputError(src, f"{f}.parameters.{k}", "one of " + ", ".join(known), "unknown parameter")
@@ -214,62 +205,15 @@ def read_model_file(path) -> ModelExtension:
     return ModelExtension(effs, src, str(me.get("conclusion", "")))
 
 
-def _options(name):
-    e = CATALOGUE[name]
-    if not callable(getattr(e, "options", None)):
-        return []
-    try:
-        # every option any session could give (speeds measured, every angle unit)
-        return e.options(Context(False, True, True, True, True, False, 0.0, 3, 1.0, set(), False, 1.0, 1.0, 1.0))
-    except (TypeError, AttributeError, KeyError):
-        return []
-
-
-def _all_params(name):
-    e = CATALOGUE[name]
-    if callable(e.params):
-        ctx = Context(False, False, False, False, False, False, 0.0, 3, 1.0, set(), False, 1.0, 1.0, 1.0)
-        return _drag_elev_params(ctx)
-    return e.params
-
-
 def apply_to_shot(shot, ext: ModelExtension):
     """(Shot, notes): the extension folded into a Shot where a Shot can carry it; notes say what it cannot."""
     notes = []
-    proj, launch, wind = shot.projectile, shot.launch, shot.wind
-    for e in ext.effects:
-        v = e.values
-        n = e.name
-        if n in ("drag_scale", "air_density"):
-            proj = proj.with_drag(proj.drag.scaled(1 + v["fraction"]))
-        elif n == "drag_mach_shape":
-            m = np.arange(proj.drag.grid_cd.size) * GRID_STEP
-            mref = e.extra.get("mach_ref", 2.0)
-            g = proj.drag.grid_cd * (1 + v["fraction_at_ref"]) * (1 + v["slope_per_mach"] * (m - mref))
-            proj = proj.with_drag(DragCurve(g, proj.drag.label + " (Mach-shape corrected)", proj.drag.cd_alpha2))
-        elif n == "muzzle_velocity_offset":
-            launch = replace(launch, muzzle_velocity=launch.muzzle_velocity + v["dv"])
-        elif n in ("range_wind", "crosswind", "vertical_wind"):
-            off = {"range_wind": (v.get("tail", 0), 0, 0), "vertical_wind": (0, v.get("vertical", 0), 0),
-                   "crosswind": (0, 0, v.get("cross", 0))}[n]
-            wind = constant_wind_plus(wind, off)
-        elif n == "coriolis":
-            launch = replace(launch, latitude=v["latitude"])
-        elif n == "launch_angle_bias":
-            launch = replace(launch, quadrant_elevation=launch.quadrant_elevation + v["dqe"])
-        elif e.target == "qe":
-            launch = replace(launch, quadrant_elevation=launch.quadrant_elevation * e.factor)
-        elif e.target == "mv":
-            launch = replace(launch, muzzle_velocity=launch.muzzle_velocity * e.factor)
-        elif e.target == "mass":
-            proj = replace(proj, mass=proj.mass * e.factor)
-        elif e.target in ("x_obs", "v_obs") or n == "time_offset":
-            notes.append(f"{n}: a correction of the measurements, not of the flight (no change to the simulation)")
-        elif n in ("azimuth_bias", "spin_drift"):
-            notes.append(f"{n}: applied by simulate_with_model (a Shot cannot hold it)")
-        else:
-            notes.append(f"{n}: needs a rocket motor (point-mass rocket proxy); not applied to this shot")
-    return replace(shot, projectile=proj, launch=launch, wind=wind), notes
+    parts = ShotChange(shot.projectile, shot.launch, shot.wind)
+    for e in ext.effects:   # in the file's order: an offset before a unit slip is applied to the stated value
+        note = CATALOGUE[e.name].change_shot(parts, e)
+        if note:
+            notes.append(note)
+    return replace(shot, projectile=parts.projectile, launch=parts.launch, wind=parts.wind), notes
 
 
 def simulate_with_model(shot, ext: ModelExtension | str | Path):
@@ -277,18 +221,12 @@ def simulate_with_model(shot, ext: ModelExtension | str | Path):
     if not isinstance(ext, ModelExtension):
         ext = read_model_file(ext)
     s2, notes = apply_to_shot(shot, ext)
-    n = 1
-    z = np.zeros(n)
-    lat = np.array([np.nan if s2.launch.latitude is None else s2.launch.latitude])
-    st = Setup(n, np.zeros(n, int), np.zeros(n, int), np.array([s2.launch.muzzle_velocity]),
-               np.array([s2.launch.quadrant_elevation]), np.array([shot.launch.quadrant_elevation]), z.copy(),
-               np.array([s2.launch.azimuth]), np.ones(n), np.ones(n), z.copy(), 1.0, np.ones(n), np.zeros((n, 3)), lat,
-               z.copy(), np.ones(n), np.ones(n), np.ones(n), z.copy(), np.ones(n), np.ones(n))
-    for e in ext.effects:
-        if e.name == "azimuth_bias":
-            st.az_bias[:] += e.values["daz"]
-        elif e.name == "spin_drift":
-            st.spin_a[:] += e.values["accel_over_g"]
+    lat = np.nan if s2.launch.latitude is None else s2.launch.latitude
+    st = Setup.neutral(mv=np.array([s2.launch.muzzle_velocity]), qe=np.array([s2.launch.quadrant_elevation]),
+                       qe_told=np.array([shot.launch.quadrant_elevation]), azimuth=np.array([s2.launch.azimuth]),
+                       lat=np.array([lat]))
+    for e in ext.effects:   # what a Shot cannot hold (azimuth bias, spin drift)
+        CATALOGUE[e.name].change_setup(st, e)
     model = ExtendedPointMass(s2.projectile, s2.atmosphere, s2.wind, s2.model.gravity, st)
     y0 = st.initial_state()
     m = s2.model
