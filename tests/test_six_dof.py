@@ -139,14 +139,15 @@ def test_spin_drift_6dof_mpm_litz():
 def test_seed003_comparison_rows():
     from reconstruct.validation import validation_seed003 as v
     rows = v.compare(elevations=(1,), models=("6dof", "point-mass"))
-    assert all(set(r) >= {"quantity", "paper", "ours", "diff"} for r in rows)
-    by = {(r["quantity"], r["model"]): r for r in rows}
+    by = {(r.quantity, r.model): r for r in rows}
     mass = by[("Table 1: total mass", "data")]
-    assert mass["paper"] / mass["ours"] > 30                   # the paper's 0.385 kg is not the bullet
+    assert mass.paper / mass.ours > 30                   # the paper's 0.385 kg is not the bullet
     rng = by[("QE 1 deg: range_m", "6dof")]
-    assert rng["ours"] == pytest.approx(rng["paper"], rel=0.03)   # "almost 1 km"
-    assert by[("QE 1 deg: apex_m", "6dof")]["ours"] == pytest.approx(6.0, abs=0.5)
-    assert by[("QE 1 deg: impact_velocity_mps", "6dof")]["ours"] == pytest.approx(300.0, rel=0.02)
+    assert rng.ours == pytest.approx(rng.paper, rel=0.03)   # "almost 1 km"
+    assert rng.diff == pytest.approx(rng.ours - rng.paper)
+    assert by[("QE 1 deg: apex_m", "6dof")].ours == pytest.approx(6.0, abs=0.5)
+    assert by[("QE 1 deg: impact_velocity_mps", "6dof")].ours == pytest.approx(300.0, rel=0.02)
+    assert ("QE 1 deg: roll_rate_end", "point-mass") not in by   # the point mass has no spin to compare
 
 
 @pytest.mark.slow
@@ -154,5 +155,5 @@ def test_seed003_all_elevations_point_mass_like():
     from reconstruct.validation import validation_seed003 as v
     rows = v.compare(models=("mpm",))
     for r in rows:
-        if r["model"] == "mpm" and ("range_m" in r["quantity"] or "apex_m" in r["quantity"]):
-            assert r["ours"] == pytest.approx(r["paper"], rel=0.04), r
+        if r.model == "mpm" and ("range_m" in r.quantity or "apex_m" in r.quantity):
+            assert r.ours == pytest.approx(r.paper, rel=0.04), r

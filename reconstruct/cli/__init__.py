@@ -317,7 +317,7 @@ def validate(json_out: bool = typer.Option(False, "--json", help="print one JSON
     except InputError as exc:
         _fail(exc, json_out=json_out)
     if json_out:
-        print(report.dumps({"groups": results, "provenance": report.provenance()}))
+        print(report.dumps({"groups": [g.to_json() for g in results], "provenance": report.provenance()}))
         return
     print_results(results, out)
 

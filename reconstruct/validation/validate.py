@@ -1,6 +1,6 @@
 """`reconstruct validate`: reproduce published tables under their own assumptions, and say what misses.
 
-Each group returns rows {quantity, paper, ours, unit, diff, diff_pct, status, note}; ``status`` is
+Each group is a `Group` of `Row`s (quantity, paper, ours, unit, diff, diff_pct, status, note); ``status`` is
 "reproduced" (within the group's stated tolerance), or "not reproduced" with the size of the miss.
 Inputs are never tuned to hit a number: every assumption is written in the group's ``assumptions``.
 """
@@ -8,6 +8,7 @@ Inputs are never tuned to hit a number: every assumption is written in the group
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +16,7 @@ import numpy as np
 from reconstruct import data as _data
 from reconstruct.errors import InputError
 from reconstruct.units import FT, GRAIN, INCH, YARD
-from reconstruct.validation.group import Group
+from reconstruct.validation.group import NOT_REPRODUCED, REPRODUCED, Group
 from reconstruct.validation.validation_seed000 import group_seed000
 import os
 import re
@@ -126,8 +127,8 @@ def group_gehtsoft(name: str) -> Group:
         paper_moa = math.degrees(math.atan2(paper_in * INCH, x)) * 60
         # 0.1 MOA, plus the 0.05 in rounding of the printed table expressed in MOA at this range
         allowance = 0.1 + math.degrees(math.atan2(0.05 * INCH, x)) * 60
-        g.add(f"drop at {x_yd:.0f} yd", paper_in, drop_in, "in", note=f"{moa - paper_moa:+.3f} MOA")
-        g.rows[-1]["status"] = "reproduced" if abs(moa - paper_moa) <= allowance else "not reproduced"
+        g.add(f"drop at {x_yd:.0f} yd", paper_in, drop_in, "in", note=f"{moa - paper_moa:+.3f} MOA",
+              status=REPRODUCED if abs(moa - paper_moa) <= allowance else NOT_REPRODUCED)
         g.add(f"velocity at {x_yd:.0f} yd", rows[i + 1, 5], float(tr.speed[i]) / FT, "ft/s", rel_tol=0.0015)
         g.add(f"time at {x_yd:.0f} yd", rows[i + 1, 8], float(tr.t[i]), "s", abs_tol=0.0015 + 0.0015 * rows[i + 1, 8])
     g.notes.append("the peer table prints drop to 0.1 in, so 0.05 in of rounding is allowed on top of 0.1 MOA")
@@ -149,15 +150,14 @@ def group_seed003() -> Group:
                "each quoted result compared under our 6-DOF, MPM and point mass (McCoy's CD0)"],
               "half a unit of the paper's last printed digit or 1 %, whichever is larger")
     for r in compare(models=("6dof", "mpm", "point-mass")):
-        paper, ours = r["paper"], r["ours"]
-        q = r["quantity"] + (f" [{r['model']}]" if r["model"] not in ("data", "-") else "")
+        paper, ours = r.paper, r.ours
+        q = r.quantity + (f" [{r.model}]" if r.model not in ("data", "-") else "")
         if isinstance(paper, str) or paper is None or ours is None:
-            g.add(q, None, ours if not isinstance(ours, str) else None, r["unit"], note=r["note"])
-            if isinstance(paper, str):
-                g.rows[-1]["paper_text"] = paper
+            g.add(q, None, ours if not isinstance(ours, str) else None, r.unit, note=r.note,
+                  paper_text=paper if isinstance(paper, str) else None)
             continue
         tol = max(_half_unit(paper), 0.01 * abs(paper))
-        g.add(q, paper, ours, r["unit"], abs_tol=tol, note=r["note"])
+        g.add(q, paper, ours, r.unit, abs_tol=tol, note=r.note)
     g.notes.append("Table 1 rows compare the paper's stated inputs with McCoy's published values: a miss there is an "
                    "error in the paper's table, not in our model")
     return g
@@ -166,7 +166,7 @@ def group_seed003() -> Group:
 def _seed_groups(which):
     from reconstruct.validation import validation_seeds  # deferred: heavy (scipy)
     fn = validation_seeds.seed002_groups if which == "002" else validation_seeds.seed001_groups
-    return {g.name: g for g in fn(Group)}
+    return {g.name: g for g in fn()}
 
 
 _CACHE: dict = {}
@@ -204,8 +204,9 @@ def check_group(only: str | None) -> list[str]:
     return [only]
 
 
-def run_all(only: str | None = None, progress=None, diagnose: bool = True) -> list[dict]:
-    """Every group (or one); a group with rows it cannot reproduce goes to the diagnosis, which names the cause.
+def run_all(only: str | None = None, progress=None, diagnose: bool = True) -> list[Group]:
+    """Every group (or one); a group with rows it cannot reproduce goes to the diagnosis, which names the cause
+    (``Group.diagnosis``). `Group.to_json()` gives the documented `validate --json` objects.
 
     Raises InputError for an unknown group and for a missing or damaged reference file (naming the file)."""
     from reconstruct.validation.validation_seeds import diagnose_group  # deferred: heavy (scipy)
@@ -215,15 +216,14 @@ def run_all(only: str | None = None, progress=None, diagnose: bool = True) -> li
         if progress is not None:
             progress.print(f"[dim]validating {n} …[/]", highlight=False)
         try:
-            g = GROUPS[n]().to_json()
+            g = GROUPS[n]()
         except OSError as exc:  # a data file a group reads, other than those read through read_reference
             raise InputError(exc.filename or f"reference data of group {n}", "(file)", "a readable reference file",
                              exc.strerror or str(exc)) from None
-        if diagnose and g["reproduced"] < g["compared"]:
+        diagnosis = None
+        if diagnose and g.reproduced < g.compared:
             if progress is not None:
-                progress.print(f"[dim]  {g['compared'] - g['reproduced']} rows not reproduced: diagnosing …[/]", highlight=False)
-            d = diagnose_group(n)
-            if d is not None:
-                g["diagnosis"] = d
-        out.append(g)
+                progress.print(f"[dim]  {g.compared - g.reproduced} rows not reproduced: diagnosing …[/]", highlight=False)
+            diagnosis = diagnose_group(n)
+        out.append(replace(g, diagnosis=diagnosis))  # a copy: the seed groups are cached across calls
     return out

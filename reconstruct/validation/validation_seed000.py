@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from reconstruct.validation.group import Group
+from reconstruct.validation.group import NOT_COMPARED, Group
 from reconstruct.physics.atmosphere import StandardAtmosphere
 from reconstruct.firing.fitting_factors import TABLE4, TABLE5, TABLE6, FACTOR_NAMES, find_theta_unit, seed000_comparison, table6_from_table5
 from reconstruct.projectiles.rocket import seed000_rocket
@@ -58,10 +58,9 @@ def group_seed000():
     fit = cmp["fit"]
     for i, t in enumerate(th):
         for name, j in zip(FACTOR_NAMES, range(3), strict=True):
-            g.add(f"{t:g} deg: {name} fitted to Exp. (paper Table 5 | ours)", TABLE5[float(t)][j], float(fit[name][i]), "")
-            g.rows[-1]["status"] = "not compared"
-            g.rows[-1]["note"] = ("ours absorb OUR estimated aerodynamics, the paper's absorb its DATCOM deck: "
-                                  "side by side, not expected to agree")
+            g.add(f"{t:g} deg: {name} fitted to Exp. (paper Table 5 | ours)", TABLE5[float(t)][j], float(fit[name][i]), "",
+                  note="ours absorb OUR estimated aerodynamics, the paper's absorb its DATCOM deck: side by side, not "
+                       "expected to agree", status=NOT_COMPARED)
     for i, t in enumerate(th):
         g.add(f"{t:g} deg: burn-out velocity, fitted model vs Exp.", T4[i, 1], float(fit["v_bo"][i]), "m/s", abs_tol=0.1)
         g.add(f"{t:g} deg: burn-out altitude, fitted model vs Exp.", T4[i, 3], float(fit["z_bo"][i]), "m", abs_tol=1.0,
@@ -81,4 +80,4 @@ def group_seed000():
 if __name__ == "__main__":  # pragma: no cover
     from rich.console import Console
     from reconstruct.validation.group import print_results
-    print_results([group_seed000().to_json()], Console())
+    print_results([group_seed000()], Console())

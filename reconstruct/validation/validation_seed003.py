@@ -1,6 +1,6 @@
 """Seed 003 (6-DOF of the 7.62 mm M852 bullet) against this project: Table 1, eq. (15) and the quoted results.
 
-``compare()`` returns rows {quantity, paper, ours, diff, unit, model, note} for `reconstruct validate`.
+``compare()`` returns `Comparison` rows (quantity, paper, ours, diff, unit, model, note) for `reconstruct validate`.
 The paper's quoted "variable coefficient" results (sec. 6): at QE 1 deg range ~1 km, height 6 m, impact
 velocity ~300 m/s; 7 deg: 2600 m, 125 m, 169 m/s; 15 deg: 3545 m, 388 m, 132 m/s; final roll rates
 14 620 / 11 626 / 10 583 rad/s; times of flight 2.3 / 9.5 / 17 s. V0 = 793 m/s, 12 in twist, sea level,
@@ -10,6 +10,8 @@ no wind. Its Table 1 does not describe the bullet (see TABLE1 notes); we use McC
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
+
 from reconstruct.physics.atmosphere import StandardAtmosphere
 from reconstruct.physics import aero as aeromod
 from reconstruct.physics.stability import spin_rate
@@ -39,6 +41,32 @@ QUOTED_CONSTANT = {1: (1190.0, 6.7, 350.0), 7: (2778.0, 150.0, 124.0), 15: (3410
 UNITS = {"range_m": "m", "apex_m": "m", "impact_velocity_mps": "m/s", "roll_rate_end": "rad/s", "tof_s": "s"}
 
 
+@dataclass
+class CaseResult:
+    """Our values for one elevation under one model (roll rate NaN for the point mass, which has no spin;
+    the largest total yaw only from the 6-DOF)."""
+    range_m: float
+    apex_m: float
+    impact_velocity_mps: float
+    roll_rate_end: float
+    tof_s: float
+    max_alpha_total_deg: float | None = None
+    notes: list[str] = field(default_factory=list)
+
+
+@dataclass
+class Comparison:
+    """One of the paper's values beside ours. ``model`` is the model that gave ``ours``: "data" for Table 1 and
+    eq. (15), "-" where nothing could be computed; ``paper`` is text where the paper quotes several numbers."""
+    quantity: str
+    paper: float | str | None
+    ours: float | None
+    diff: float | None
+    unit: str
+    model: str
+    note: str
+
+
 def _shot(qe_deg, aero):
     from reconstruct.physics import drag  # deferred: heavy (scipy)
     from reconstruct.projectiles.projectile import Projectile  # deferred: heavy (scipy)
@@ -49,7 +77,7 @@ def _shot(qe_deg, aero):
     return Shot(proj, StandardAtmosphere(), Launch(V0, math.radians(qe_deg)), model=ModelSettings())
 
 
-def run_case(qe_deg, model="6dof", aero=None, engine="auto") -> dict:
+def run_case(qe_deg, model="6dof", aero=None, engine="auto") -> CaseResult:
     """Our values for one elevation: range, apex, impact velocity, final spin (rad/s), TOF, max yaw."""
     from reconstruct.flight.simulate import simulate  # deferred: heavy (scipy)
     from reconstruct.flight.solvers.mpm import simulate_mpm  # deferred: heavy (scipy)
@@ -59,49 +87,45 @@ def run_case(qe_deg, model="6dof", aero=None, engine="auto") -> dict:
     if model == "6dof":
         tr = simulate_6dof(shot, a, engine=engine)
         roll = tr.summary["spin_end_rps"] * 2 * math.pi
-        extra = {"max_alpha_total_deg": tr.summary["max_alpha_total_deg"]}
+        max_alpha = tr.summary["max_alpha_total_deg"]
     elif model == "mpm":
         tr = simulate_mpm(shot, a)
         roll = tr.summary["spin_end_rps"] * 2 * math.pi
-        extra = {}
+        max_alpha = None
     elif model == "point-mass":
         tr = simulate(shot)
         roll = math.nan
-        extra = {}
+        max_alpha = None
     else:
         raise ValueError(model)
     s = tr.summary
-    return {"range_m": s["range_m"], "apex_m": s["apex_m"], "impact_velocity_mps": s["impact_velocity_mps"],
-            "roll_rate_end": roll, "tof_s": s["tof_s"], **extra, "notes": tr.notes}
+    return CaseResult(s["range_m"], s["apex_m"], s["impact_velocity_mps"], roll, s["tof_s"], max_alpha, tr.notes)
 
 
-def compare(elevations=(1, 7, 15), models=("6dof", "point-mass"), engine="auto") -> list[dict]:
+def compare(elevations=(1, 7, 15), models=("6dof", "point-mass"), engine="auto") -> list[Comparison]:
     rows = []
     for q, paper, ours, unit, note in TABLE1:
-        rows.append({"quantity": f"Table 1: {q}", "paper": paper, "ours": ours, "diff": ours - paper, "unit": unit,
-                     "model": "data", "note": note})
+        rows.append(Comparison(f"Table 1: {q}", paper, ours, ours - paper, unit, "data", note))
     p0 = spin_rate(V0, TWIST)
-    rows.append({"quantity": "eq. (15) muzzle spin, 793 m/s, 12 in", "paper": None, "ours": p0, "diff": None,
-                 "unit": "rad/s", "model": "data",
-                 "note": "p0 = 2 pi V0 / (eta D), eta in calibres/turn (the text's '1/18 calibres per turn' means 18)"})
+    rows.append(Comparison("eq. (15) muzzle spin, 793 m/s, 12 in", None, p0, None, "rad/s", "data",
+                           "p0 = 2 pi V0 / (eta D), eta in calibres/turn (the text's '1/18 calibres per turn' means 18)"))
     for model in models:
         for qe in elevations:
             ours = run_case(qe, model, engine=engine)
             for k, paper in QUOTED[qe].items():
-                v = ours.get(k)
+                v = getattr(ours, k)
                 if v is None or (isinstance(v, float) and math.isnan(v)):
                     continue
                 note = ""
-                if model == "6dof" and ours.get("max_alpha_total_deg", 0) > 20:
-                    note = (f"our 6-DOF yaw grows to {ours['max_alpha_total_deg']:.0f} deg subsonic (McCoy's CMq+CMa_dot > 0 "
+                if model == "6dof" and (ours.max_alpha_total_deg or 0) > 20:
+                    note = (f"our 6-DOF yaw grows to {ours.max_alpha_total_deg:.0f} deg subsonic (McCoy's CMq+CMa_dot > 0 "
                             "and CMp_alpha < 0 below Mach 1): the bullet does not fly point-first")
-                rows.append({"quantity": f"QE {qe} deg: {k}", "paper": paper, "ours": float(v), "diff": float(v) - paper,
-                             "unit": UNITS[k], "model": model, "note": note})
+                rows.append(Comparison(f"QE {qe} deg: {k}", paper, float(v), float(v) - paper, UNITS[k], model, note))
     for qe in elevations:
         r, h, v = QUOTED_CONSTANT[qe]
-        rows.append({"quantity": f"QE {qe} deg: constant-coefficient range / height / velocity", "paper": f"{r:g} / {h:g} / {v:g}",
-                     "ours": None, "diff": None, "unit": "m / m / m/s", "model": "-",
-                     "note": "not reproducible: the paper's Table 2 (mean coefficients) is not in the text"})
+        rows.append(Comparison(f"QE {qe} deg: constant-coefficient range / height / velocity", f"{r:g} / {h:g} / {v:g}",
+                               None, None, "m / m / m/s", "-",
+                               "not reproducible: the paper's Table 2 (mean coefficients) is not in the text"))
     return rows
 
 
@@ -114,8 +138,8 @@ def format_rows(rows) -> str:
             if isinstance(v, str):
                 return v
             return f"{v:.5g}"
-        out.append(f"{r['quantity']:58s} {r['model']:10s} {f(r['paper']):>12s} {f(r['ours']):>12s} {f(r['diff']):>10s}  {r['unit']}"
-                   + (f"  ({r['note']})" if r["note"] else ""))
+        out.append(f"{r.quantity:58s} {r.model:10s} {f(r.paper):>12s} {f(r.ours):>12s} {f(r.diff):>10s}  {r.unit}"
+                   + (f"  ({r.note})" if r.note else ""))
     return "\n".join(out)
 
 

@@ -23,6 +23,7 @@ from reconstruct.flight.simulate import simulate
 from reconstruct.units import FT, GRAIN, INCH, LB, YARD
 from reconstruct.physics.wind import ConstantWind
 from reconstruct.diagnosis.diagnose import diagnose_table
+from reconstruct.validation.group import Group, GroupDiagnosis
 
 # ---- seed 002 -------------------------------------------------------------------------------------------------
 RHO_002 = 0.0765 * LB / FT**3       # the density the paper's script used (ICAO 1.225 rounded in lb/ft^3)
@@ -96,7 +97,7 @@ def table3_closest_recipe(b: str) -> float:
     return float(np.mean(sd / bc * cd7))
 
 
-def seed002_groups(Group):
+def seed002_groups() -> list[Group]:
     groups = []
     # Table 3
     g = Group("seed002-table3", "seed 002 Table 3: average Cd of B0-B6",
@@ -106,8 +107,8 @@ def seed002_groups(Group):
               "0.2 % (the table prints 4 decimals)")
     for b in WEIGHT_GR:
         full = full_model_bullet(b).drag.average_cd(4.0)
-        g.add(f"{b} Cd_avg", CD_TABLE3[b], table3_closest_recipe(b), "", rel_tol=0.002, note=f"full model {full:.4f}")
-        g.rows[-1]["full"] = full
+        g.add(f"{b} Cd_avg", CD_TABLE3[b], table3_closest_recipe(b), "", rel_tol=0.002, note=f"full model {full:.4f}",
+              full=full)
     g.notes.append("no recipe reproduces all seven values (a linear-programming check shows no velocity weighting can); "
                    "the trajectory tables pin the Cd actually used to the printed values, so Tables 4-9 take Table 3 as an "
                    "input (B0 with 0.291, the value in the paper's text, not the 0.2915 of its table)")
@@ -127,8 +128,7 @@ def seed002_groups(Group):
         for q, paper, ours, fv, unit in (("range", r, s["range_m"] / YARD, full["range_m"] / YARD, "yd"),
                                          ("apogee", a, s["apex_m"] / YARD, full["apex_m"] / YARD, "yd"),
                                          ("time of flight", t, s["tof_s"], full["tof_s"], "s")):
-            g.add(f"{b} {q}", paper, ours, unit, rel_tol=0.002)
-            g.rows[-1]["full"] = fv
+            g.add(f"{b} {q}", paper, ours, unit, rel_tol=0.002, full=fv)
     g.notes.append("the paper's script sampled on a 0.01 s grid from 1 ft above the ground and took the last sample "
                    "above ground; that reproduces the table to 0.004 yd (docs/seeds/seed002_assumptions.md)")
     groups.append(g)
@@ -139,8 +139,7 @@ def seed002_groups(Group):
     for ang, r in TABLE5.items():
         s = _run(paper_bullet("B2"), float(ang))
         full = _run(full_model_bullet("B2"), float(ang), atm=StandardAtmosphere(), g=G0)
-        g.add(f"B2 range at {ang} deg", r, s["range_m"] / YARD, "yd", rel_tol=0.002)
-        g.rows[-1]["full"] = full["range_m"] / YARD
+        g.add(f"B2 range at {ang} deg", r, s["range_m"] / YARD, "yd", rel_tol=0.002, full=full["range_m"] / YARD)
     groups.append(g)
 
     # Program output
@@ -200,7 +199,7 @@ def seed002_groups(Group):
 
 # ---- seed 001 -------------------------------------------------------------------------------------------------
 
-def seed001_groups(Group):
+def seed001_groups() -> list[Group]:
     groups = []
     # Table 2: only k = rho S Cd / 2m can be identified; infer it from ONE value (the 45 deg range)
     from scipy.optimize import brentq  # deferred: heavy (scipy)
@@ -343,12 +342,12 @@ NOT_DIAGNOSABLE = {
 }
 
 
-def diagnose_group(name: str) -> dict | None:
+def diagnose_group(name: str) -> GroupDiagnosis | None:
     """Run the diagnosis on a table validate cannot reproduce; None if the group has no diagnosis."""
     if name in DIAGNOSABLE:
         doc, rows, source = DIAGNOSABLE[name]()
         res = diagnose_table(rows, session=doc, source=source)
-        return {"source": source, "selected": res["selected"], "conclusion": res["conclusion"]}
+        return GroupDiagnosis(source, res["selected"], res["conclusion"])
     if name in NOT_DIAGNOSABLE:
-        return {"source": None, "selected": None, "conclusion": "not passed to the diagnosis: " + NOT_DIAGNOSABLE[name]}
+        return GroupDiagnosis(None, None, "not passed to the diagnosis: " + NOT_DIAGNOSABLE[name])
     return None
