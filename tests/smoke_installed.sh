@@ -51,6 +51,10 @@ step "solve of a copied example case: status ok"
 "$RC" solve ex/outdoor-rifle-wall-300m.toml --samples 2000 --json > solve.json
 "$PY" -c "import json; d = json.load(open('solve.json')); assert d['status'] == 'ok', d['status']"
 
+step "solve writes a self-contained HTML report and its figures (matplotlib from the wheel's dependencies)"
+"$RC" solve ex/outdoor-rifle-wall-300m.toml --samples 2000 --report x.html --figures figs > /dev/null
+[ -s x.html ] && [ -s figs/plan.png ] && [ -s figs/plan.svg ] && [ -s figs/side.png ] && [ -s figs/side.svg ]
+
 step "diagnose of a copied session"
 "$RC" diagnose ex/sessions/radar_308_crosswind.toml --json > diagnose.json
 "$PY" -c "import json; d = json.load(open('diagnose.json')); assert 'selected' in d, sorted(d)"

@@ -279,7 +279,10 @@ def _whole_run(tmp: Path, command: str, doc: dict, extra_inputs: dict[str, Path]
     if code in (0, 3):
         for flag, p in outs.items():
             assert p.exists() and p.stat().st_size > 0, f"{flag} was asked for but not written (exit {code})"
-        extra = set(os.listdir(tmp)) - listing - {p.name for p in outs.values()}
+        # `solve --report F` also writes its figures into F_figures/ beside it (issue 11, item 6)
+        figs = {f"{p.stem}_figures" for f, p in outs.items() if command == "solve" and f == "--report"}
+        assert all((tmp / f / "plan.svg").is_file() for f in figs), "solve --report wrote no figures"
+        extra = set(os.listdir(tmp)) - listing - {p.name for p in outs.values()} - figs
         assert not extra, f"temporary files left: {extra}"
     return code, stdout, stderr
 

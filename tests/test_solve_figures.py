@@ -145,6 +145,12 @@ def test_polygons_drawn_when_present_else_ellipses_labelled_summary(tower, tower
     assert "95 % region, ellipse (summary)" in labels
 
 
+def test_the_same_solve_gives_the_same_svg(tower, tower_paths):
+    a = figures._save(figures.plan_figure(tower, tower_paths), "svg")
+    b = figures._save(figures.plan_figure(tower, tower_paths), "svg")
+    assert a == b and b"<dc:date>" not in a
+
+
 def test_candidates_are_weighted_draws(tower):
     w = tower.solutions["weight"]
     idx = figures.candidate_indices(tower, 50, seed=3)

@@ -94,7 +94,7 @@ def run_solve(case_file: Path, *, samples=None, seed=None, model="point-mass", r
 
     out = console_out or Console()
     err = console_err or cli_common.err   # one line per error off a terminal, not wrapped at 80 columns
-    from reconstruct.output.outputs import OutputSet  # deferred: heavy (the library and scipy load only for the command that runs)
+    from reconstruct.output.outputs import OutputError, OutputSet, describe_os_error  # deferred: heavy (the library and scipy load only for the command that runs)
     outs = OutputSet("solve")   # from here on every file read counts as an input no output may replace
     try:
         if model not in MODELS:
@@ -181,14 +181,6 @@ def run_solve(case_file: Path, *, samples=None, seed=None, model="point-mass", r
         # everything is built in memory; the outputs are written now, all or nothing
         created = False
         try:
-            if fig_files:
-                if not fig_dir.is_dir():
-                    fig_dir.mkdir()
-                    created = True
-                for name, data in fig_files.items():
-                    if _figure_flag(name) not in outs:
-                        outs.add(_figure_flag(name), fig_dir / name)
-                    outs.write_with(_figure_flag(name), lambda tmp, d=data: Path(tmp).write_bytes(d))
             if "--report" in outs:
                 outs.write_text("--report", report_text)
             if "--samples-out" in outs:
@@ -198,6 +190,18 @@ def run_solve(case_file: Path, *, samples=None, seed=None, model="point-mass", r
                 outs.write_with("--rrd", lambda tmp: write_case_recording(tmp, res, md, prov, seed=res.summary["samples"]["seed"],
                                                                           atomic=False),
                                 isolated=True)   # rerun's writer can block on a full disk: a child, time-limited
+            if fig_files:   # last: a new figures folder exists only for the moments before the commit
+                if not fig_dir.is_dir():
+                    try:
+                        fig_dir.mkdir()
+                    except OSError as exc:
+                        outs.abort()
+                        raise OutputError(fig_flag, fig_dir, describe_os_error(exc)) from None
+                    created = True
+                for name, data in fig_files.items():
+                    if _figure_flag(name) not in outs:
+                        outs.add(_figure_flag(name), fig_dir / name)
+                    outs.write_with(_figure_flag(name), lambda tmp, d=data: Path(tmp).write_bytes(d))
             outs.commit()
             created = False   # committed: the folder holds the figures now
         except InputError as exc:
