@@ -48,8 +48,27 @@ def _scipy_reference(model, y0, t_end):
     return r
 
 
+ATMOSPHERES = {"standard": StandardAtmosphere, "constant": lambda: ConstantAtmosphere(1.225, 340.294)}
+
+
+@pytest.fixture(scope="session")
+def reference():
+    """solve_ivp paths of the .308 175 gr point mass, each computed once per session: the tight-tolerance reference
+    is the slow part of these tests, and the parametrisations share theirs. ``reference(atmosphere, y0, t_end)``."""
+    cache = {}
+
+    def get(atmosphere: str, y0, t_end: float):
+        y0 = np.asarray(y0, float)
+        key = (atmosphere, tuple(y0), float(t_end))
+        if key not in cache:
+            model = PointMass(bullet_308_175(), ATMOSPHERES[atmosphere]())
+            cache[key] = _scipy_reference(model, y0, t_end)
+        return cache[key]
+    return get
+
+
 @pytest.mark.parametrize("method,kw,tol", [("rk4", {"dt": 0.002}, 2e-5), ("dopri5", {"rtol": 1e-10, "atol": 1e-10, "max_step": 0.02}, 2e-5)])
-def test_point_mass_against_solve_ivp(method, kw, tol):
+def test_point_mass_against_solve_ivp(method, kw, tol, reference):
     p = bullet_308_175()
     model = PointMass(p, StandardAtmosphere())
     qe = np.radians([0.5, 2.0, 10.0])
@@ -57,17 +76,17 @@ def test_point_mass_against_solve_ivp(method, kw, tol):
     y0[:, 3], y0[:, 4] = 792.5 * np.cos(qe), 792.5 * np.sin(qe)
     sol = integrate(model, 0.0, y0, 3.0, method=method, **kw)
     for i in range(3):
-        ref = _scipy_reference(model, y0[i], 3.0)
+        ref = reference("standard", y0[i], 3.0)
         np.testing.assert_allclose(sol.y[i, :3], ref.y[:3, -1], atol=tol * 10, rtol=0)   # metres
         np.testing.assert_allclose(sol.y[i, 3:], ref.y[3:, -1], atol=tol * 10, rtol=0)   # m/s
 
 
-def test_rk4_error_shrinks_fourth_order():
+def test_rk4_error_shrinks_fourth_order(reference):
     """Halving the step divides the RK4 error by about 16 (the method is what it claims)."""
     p = bullet_308_175()
-    model = PointMass(p, ConstantAtmosphere(1.225, 340.294))
+    model = PointMass(p, ATMOSPHERES["constant"]())
     y0 = np.array([[0, 0, 0, 792.5, 10.0, 0]])
-    ref = _scipy_reference(model, y0[0], 2.0).y[:, -1]
+    ref = reference("constant", y0[0], 2.0).y[:, -1]
     errs = []
     for dt in (0.1, 0.05):
         s = integrate(model, 0.0, y0, 2.0, method="rk4", dt=dt)
@@ -88,18 +107,18 @@ def test_backward_retraces_forward_within_1mm_over_1000m():
     assert abs(back.y[0, 3] - y0[0, 3]) < 1e-3
 
 
-def test_dense_output_matches_solve_ivp_between_steps():
+def test_dense_output_matches_solve_ivp_between_steps(reference):
     p = bullet_308_175()
     model = PointMass(p, StandardAtmosphere())
     y0 = np.array([[0, 0, 0, 792.5, 20.0, 0.0]])
     sol = integrate(model, 0.0, y0, 1.5, method="dopri5", rtol=1e-10, atol=1e-10, max_step=0.2, record=True)
-    ref = _scipy_reference(model, y0[0], 1.5)
+    ref = reference("standard", y0[0], 1.5)
     times = np.linspace(0.013, 1.49, 37)
     got = sol.sample(0, times)
     np.testing.assert_allclose(got, ref.sol(times).T, atol=1e-6)
 
 
-def test_events_range_and_mach_one():
+def test_events_range_and_mach_one(reference):
     p = bullet_308_175()
     atm = StandardAtmosphere()
     model = PointMass(p, atm)
@@ -109,7 +128,7 @@ def test_events_range_and_mach_one():
     sol = integrate(model, 0.0, y0, 4.0, method="rk4", dt=0.01, events=ev)
     assert abs(sol.events["x500"].y[0, 0] - 500.0) < 1e-6
     assert abs(model.mach(sol.events["mach1"].y[:1], np.array([0]))[0] - 1.0) < 1e-6
-    ref = _scipy_reference(model, y0[0], sol.events["x500"].t[0])
+    ref = reference("standard", y0[0], sol.events["x500"].t[0])
     np.testing.assert_allclose(sol.events["x500"].y[0], ref.y[:, -1], atol=1e-4)
 
 
