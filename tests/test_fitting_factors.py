@@ -7,7 +7,8 @@ import pytest
 from reconstruct.physics.atmosphere import StandardAtmosphere
 from reconstruct.firing.fitting_factors import (TABLE4, TABLE6, FACTOR_NAMES, find_theta_unit, fit_factors,
                                          quadratic_through, seed000_comparison, table6_from_table5)
-from reconstruct.projectiles.rocket import Factors, seed000_rocket
+from reconstruct.projectiles.bullets import seed000_rocket
+from reconstruct.projectiles.rocket import Factors
 from reconstruct.flight.solvers.six_dof import Environment, run_rocket_batch
 
 

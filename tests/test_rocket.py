@@ -8,7 +8,8 @@ import pytest
 from reconstruct.physics.atmosphere import ConstantAtmosphere, StandardAtmosphere
 from reconstruct.errors import InputError
 from reconstruct.physics.motor import Motor, motor_from_table
-from reconstruct.projectiles.rocket import Factors, seed000_rocket
+from reconstruct.projectiles.bullets import seed000_rocket
+from reconstruct.projectiles.rocket import Factors
 from reconstruct.flight.solvers.six_dof import Environment, run_rocket_batch
 
 TABLE4_SIM_VBO = {45.6: 662.67, 25.3: 669.6, 28.7: 668.0}

@@ -28,7 +28,7 @@ import numpy as np
 from reconstruct.errors import InputError
 from reconstruct.firing.fitting_factors import FactorPolynomials, polynomials_from_table
 from reconstruct.units import to_si
-from reconstruct.projectiles.rocket import rocket_for_projectile
+from reconstruct.projectiles.bullets import rocket_for_projectile
 from reconstruct import limits
 from reconstruct.flight.integrate import Event, integrate
 from reconstruct.projectiles.rocket import Factors

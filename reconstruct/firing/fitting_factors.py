@@ -24,7 +24,7 @@ from reconstruct.constants import DEG, NATO_MIL
 from reconstruct.errors import InputError
 from reconstruct.projectiles.rocket import Factors
 from reconstruct.physics.atmosphere import StandardAtmosphere
-from reconstruct.projectiles.rocket import seed000_rocket
+from reconstruct.projectiles.bullets import seed000_rocket
 
 # Seed 000 Table 4 (averages of the live shots) and Table 5 / Table 6 (its fitting factors).
 TABLE4 = {  # theta deg: (V_bo Sim, V_bo Exp [m/s], Z_bo Sim, Z_bo Exp [m], R_sep Sim, R_sep Exp [m])

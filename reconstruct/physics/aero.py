@@ -393,7 +393,7 @@ def for_projectile(projectile, aero: AeroSet | None = None) -> AeroSet:
         return own if isinstance(own, AeroSet) else from_table(own, getattr(projectile, "id", None))
     pid = getattr(projectile, "id", None)
     if pid:
-        from reconstruct.projectiles import bullets  # deferred: heavy (scipy)
+        from reconstruct.projectiles import bullets  # deferred: projectiles/ sits above physics/ (physics/__init__)
         try:
             raw = bullets.raw(pid)
         except KeyError:  # an inline projectile with an id that is not in bullets_db

@@ -30,7 +30,7 @@ from reconstruct.errors import InputError
 from reconstruct.projectiles.projectile import Projectile
 from reconstruct.units import to_si, bare
 from reconstruct.physics.aero import from_table
-from reconstruct.projectiles.rocket import rocket_from_entry
+from reconstruct.projectiles.rocket import Rocket, rocket_from_entry
 
 ENV_VAR = "RECONSTRUCT_BULLETS_DB"
 SHIPPED_PACKAGE = "reconstruct._bullets_db"
@@ -282,6 +282,36 @@ def load(bullet_id: str, *, source: str | None = None, field: str = "bullet",
         data["bc_conversion"] = bc_conversion
     path = db.files[bid]
     return projectile_from_table(data, source=str(path), base_dir=path.parent, db_entry=True)
+
+
+# ---- rockets: a bullets_db entry with kind = "rocket" (reconstruct/projectiles/rocket.py reads its tables) ------
+
+def load_rocket(rocket_id: str, source: str | None = None, field_: str = "bullet") -> Rocket:
+    """The Rocket of a bullets_db rocket entry by id or alias (an unknown id: InputError naming ``field_``)."""
+    try:
+        bid = resolve_id(rocket_id)
+    except KeyError:
+        raise InputError(source, field_, "a rocket id from bullets_db/ (e.g. rocket-122mm-cargo)", rocket_id) from None
+    return rocket_from_entry(raw(bid), str(entry_path(bid)))
+
+
+def rocket_for_projectile(projectile) -> Rocket | None:
+    """The Rocket behind a Projectile loaded from a bullets_db rocket entry, else None."""
+    pid = getattr(projectile, "id", None)
+    if not pid:
+        return None
+    try:
+        entry = raw(pid)
+    except KeyError:
+        return None
+    if entry.get("kind") != "rocket":
+        return None
+    return load_rocket(pid)
+
+
+def seed000_rocket() -> Rocket:
+    """The 122 mm cargo rocket of seed 000 (bullets_db/rocket-122mm-cargo.toml)."""
+    return load_rocket("rocket-122mm-cargo")
 
 
 # ---- calibre search ------------------------------------------------------------------------------------------------

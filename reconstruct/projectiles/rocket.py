@@ -193,32 +193,3 @@ def rocket_from_entry(raw: dict, source: str | None = None) -> Rocket:
                   _q(ph.get("nozzle_from_nose", raw["length"]), "length", "physical.nozzle_from_nose", source),
                   mp, motor, aero, need("launch_velocity", "velocity"), need("launch_spin", "angular_velocity"),
                   raw.get("id"), tuple(raw.get("sources", ())))
-
-
-def load_rocket(rocket_id: str, source: str | None = None, field_: str = "bullet") -> Rocket:
-    from reconstruct.projectiles import bullets  # deferred: heavy (scipy)
-    try:
-        bid = bullets.resolve_id(rocket_id)
-    except KeyError:
-        raise InputError(source, field_, "a rocket id from bullets_db/ (e.g. rocket-122mm-cargo)", rocket_id) from None
-    return rocket_from_entry(bullets.raw(bid), str(bullets.entry_path(bid)))
-
-
-def rocket_for_projectile(projectile) -> Rocket | None:
-    """The Rocket behind a Projectile loaded from a bullets_db rocket entry, else None."""
-    pid = getattr(projectile, "id", None)
-    if not pid:
-        return None
-    from reconstruct.projectiles import bullets  # deferred: heavy (scipy)
-    try:
-        raw = bullets.raw(pid)
-    except KeyError:
-        return None
-    if raw.get("kind") != "rocket":
-        return None
-    return load_rocket(pid)
-
-
-def seed000_rocket() -> Rocket:
-    """The 122 mm cargo rocket of seed 000 (bullets_db/rocket-122mm-cargo.toml)."""
-    return load_rocket("rocket-122mm-cargo")

@@ -13,7 +13,7 @@ import numpy as np
 from reconstruct.validation.group import NOT_COMPARED, Group
 from reconstruct.physics.atmosphere import StandardAtmosphere
 from reconstruct.firing.fitting_factors import TABLE4, TABLE5, TABLE6, FACTOR_NAMES, find_theta_unit, seed000_comparison, table6_from_table5
-from reconstruct.projectiles.rocket import seed000_rocket
+from reconstruct.projectiles.bullets import seed000_rocket
 
 
 def group_seed000():

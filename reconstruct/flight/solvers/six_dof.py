@@ -48,7 +48,7 @@ from reconstruct.flight.trajectory import Trajectory, summarize
 from reconstruct.physics.environment import Environment  # noqa: F401 -- the one environment; re-exported here
 from reconstruct.flight.integrate import Event
 from reconstruct.physics.stability import linear_theory
-from reconstruct.projectiles.rocket import rocket_for_projectile
+from reconstruct.projectiles.bullets import rocket_for_projectile
 from reconstruct.projectiles.rocket import Factors
 from reconstruct.physics.stability import spin_rate
 
