@@ -30,8 +30,18 @@ def test_compiled_path_equals_dopri5(qe, step):
         np.testing.assert_allclose(a.speed, b.speed, atol=1e-3)
 
 
-def test_not_eligible_falls_back():
+def test_not_eligible_falls_back_to_the_reference_integrator():
     s = load_shot(ROOT / "cases" / "shot_308_175gr.toml")
     s = replace(s, launch=replace(s.launch, latitude=0.7))  # Coriolis: the compiled engine does not have it
     assert not _compiled_eligible(s)
-    assert simulate(s).summary["tof_s"] > 0
+    got = simulate(s)
+    ref = simulate(replace_model(s, method="dopri5"))      # the Python integrator, asked for by name
+    np.testing.assert_array_equal(got.t, ref.t)
+    np.testing.assert_array_equal(got.pos, ref.pos)
+    np.testing.assert_array_equal(got.speed, ref.speed)
+    for key in ("tof_s", "impact_velocity_mps", "drift_m", "apex_m", "end_x_m"):
+        assert got.summary[key] == ref.summary[key], key
+    # and the Coriolis term it fell back for is in the path: fired east at 40 deg N, the bullet goes right and rises
+    no_earth = simulate(replace(s, launch=replace(s.launch, latitude=None)))
+    assert got.summary["drift_m"] - no_earth.summary["drift_m"] > 0.05
+    assert got.summary["apex_m"] > no_earth.summary["apex_m"]
