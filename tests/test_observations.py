@@ -3,6 +3,7 @@
 
 import pytest
 
+from reconstruct.diagnosis.diagnose import diagnose
 from reconstruct.errors import InputError
 from reconstruct.inputs.observations import (ANCHORS, SigmaDefaults, load_session, parse_observation_rows)
 
@@ -99,8 +100,11 @@ def test_session_fields_checked(tmp_path):
         load_session(write(tmp_path, session="bogus = 1\n" + SESSION))
     with pytest.raises(InputError, match="observations"):
         load_session(write(tmp_path, session=SESSION.replace('observations = "obs.csv"', 'observations = "none.csv"')))
+    # the names are checked by diagnose (inputs/ does not import diagnosis/), before any work; the type here
     with pytest.raises(InputError, match="candidate_effects"):
-        load_session(write(tmp_path, session='candidate_effects = ["wind_of_change"]\n' + SESSION))
+        diagnose(load_session(write(tmp_path, session='candidate_effects = ["wind_of_change"]\n' + SESSION)))
+    with pytest.raises(InputError, match="candidate_effects"):
+        load_session(write(tmp_path, session='candidate_effects = [3]\n' + SESSION))
 
 
 def test_sigma_table_overrides_defaults():

@@ -706,6 +706,14 @@ def check_candidate_effects(session: Session) -> None:
             raise InputError(session.source, f"candidate_effects[{j}]", "one of " + ", ".join(CATALOGUE), c)
 
 
+def check_candidate_effects(session: Session) -> None:
+    """The session's ``candidate_effects`` are catalogue names (checked here, before any work, and not where the
+    session is read: inputs/ does not import diagnosis/)."""
+    for j, c in enumerate(session.candidate_effects or []):
+        if c not in CATALOGUE:
+            raise InputError(session.source, f"candidate_effects[{j}]", "one of " + ", ".join(CATALOGUE), c)
+
+
 def diagnose(session: Session, *, effects: list[str] | None = None, threshold: float = DEFAULT_THRESHOLD,
              max_effects: int = 3, refine_top: int = 3, loso: bool = True, progress=None,
              seed: int | None = None, _excluded: list | None = None, _keep: np.ndarray | None = None,
@@ -717,6 +725,7 @@ def diagnose(session: Session, *, effects: list[str] | None = None, threshold: f
     say = progress or (lambda msg: None)
     if isinstance(threshold, float) and math.isnan(threshold):   # NaN would accept every candidate
         check_threshold(threshold)
+    check_candidate_effects(session)
     check_candidate_effects(session)
     if _step is None:
         ev, step = check_step(session, say)

@@ -461,13 +461,12 @@ def _session_from_dict(doc: dict, source: str | None = None, base_dir: Path | No
                              f"shots[{j}])", "no rows for it")
     cands = None
     if "candidate_effects" in doc:
-        from reconstruct.diagnosis.effects import CATALOGUE  # deferred: reconstruct.diagnosis.effects imports this module
-        cands = doc["candidate_effects"]
+        cands = doc["candidate_effects"]   # the names are checked against the catalogue by diagnosis/diagnose.py
         if not isinstance(cands, list) or not cands:
             raise InputError(source, "candidate_effects", "a list of effect names", cands)
         for j, c in enumerate(cands):
-            if c not in CATALOGUE:
-                raise InputError(source, f"candidate_effects[{j}]", "one of " + ", ".join(CATALOGUE), c)
+            if not isinstance(c, str):
+                raise InputError(source, f"candidate_effects[{j}]", "an effect name (text)", c)
     title = str(doc.get("title", Path(source).stem if source else "session"))
     desc = str(doc.get("description", doc.get("story", "")))
     return Session(title, proj, atmos, wind, launch, shots, obs, motor, desc, source, inputs, dt, gravity, sigma,
