@@ -10,6 +10,8 @@ import pytest
 from typer.testing import CliRunner
 
 from reconstruct.cli import app
+from reconstruct.flight.simulate import simulate
+from reconstruct.inputs.shot import load_shot
 
 ROOT = Path(__file__).resolve().parent.parent
 runner = CliRunner()
@@ -64,7 +66,11 @@ def test_real_subprocess(tmp_path):
     p = subprocess.run([sys.executable, "-m", "reconstruct.cli", "simulate", str(f), "--json"],
                        capture_output=True, text=True, env=env, timeout=120)
     assert p.returncode == 0, p.stderr
-    assert json.loads(p.stdout)["summary"]["tof_s"] > 0
+    # the installed entry point prints the library's own numbers (JSON floats round-trip exactly)
+    summary = json.loads(p.stdout)["summary"]
+    lib = simulate(load_shot(f)).summary
+    for key in ("tof_s", "range_m", "apex_m", "impact_velocity_mps", "drift_m"):
+        assert summary[key] == lib[key], key
 
 
 BAD = {
