@@ -236,6 +236,20 @@ def test_html_report_is_one_file_with_nothing_fetched(user_case, md_run, tmp_pat
             assert f"<td>{cell}</td>" in html or f"<th>{cell}</th>" in html, cell
 
 
+def test_a_contradiction_still_gets_its_figures(tmp_path):
+    """No shooter (the region limits exclude every solution): the evidence, the admissible area and the straight
+    line ignoring the limits are still drawn, and the layout needs no warning."""
+    case = tmp_path / "contra.toml"
+    case.write_text(ROOF.read_text().replace('north = ["-5 m", "10 m"]', 'north = ["100 m", "110 m"]'))
+    assert 'north = ["100 m", "110 m"]' in case.read_text()
+    code, _, err = _run([case, "--report", tmp_path / "c.md"])
+    assert code == 3, err
+    assert "Warning" not in err, err
+    for name in figures.FIGURE_FILES:
+        (_assert_png if name.endswith(".png") else _assert_svg)((tmp_path / "c_figures" / name).read_bytes())
+    assert "![Plan view](c_figures/plan.png)" in (tmp_path / "c.md").read_text()
+
+
 def test_figures_over_an_input_are_refused_and_nothing_written(tmp_path):
     case = tmp_path / "case.toml"
     shutil.copy(ROOF, case)

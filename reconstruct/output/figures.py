@@ -227,8 +227,10 @@ def _draw_plan(ax, res, paths, k, limits, *, labels: bool):
         # the clip replaces the axes' own: clip to the box within the view
         ce0, ce1, cn0, cn1 = max(e0, x0), min(e1, x1), max(n0, y0), min(n1, y1)
         ring.set_clip_path(Rectangle((ce0, cn0), max(ce1 - ce0, 0.0), max(cn1 - cn0, 0.0), transform=ax.transData))
+        ring.set_visible(ce1 > ce0 and cn1 > cn0)   # the box may lie outside this panel
         ax.add_patch(Rectangle((e0, n0), e1 - e0, n1 - n0, fill=False, edgecolor=_C["admissible"], lw=1.0, ls="-.",
                                zorder=1))
+    ring.set_in_layout(False)   # a data artist: never a reason for the layout to make room
     for r in ([r_in] if r_in > 0 else []) + [r_out]:
         ax.add_patch(Circle(p0[:2], r, fill=False, edgecolor=_C["admissible"], lw=0.8, ls=":", zorder=1))
     arrow = 0.06 * view
