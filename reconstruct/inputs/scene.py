@@ -345,7 +345,11 @@ class Constraints:
 
 
 @dataclass
-class Wind:
+class WindPrior:
+    """The wind a case states, with its uncertainty: what the inverse solver samples (ENU, meteorological). Not a
+    wind field (reconstruct.physics.wind: a velocity at each position of the shot frame, which the solvers fly
+    through): each sample of this prior becomes one constant wind offset of one candidate path."""
+
     speed: float = 0.0            # m/s
     from_azimuth: float = 0.0     # rad, the direction it blows FROM (meteorological)
     speed_sigma: float = 0.0
@@ -381,7 +385,7 @@ class Case:
     evidence: list[Evidence]
     constraints: Constraints
     atmosphere: object
-    wind: Wind
+    wind: WindPrior
     latitude: float | None = None
     solver: SolverSettings = field(default_factory=SolverSettings)
     source: str | None = None
@@ -608,11 +612,11 @@ def parse_constraints(t: dict | None, source, base_dir: Path | None = None) -> C
     return c
 
 
-def parse_wind(t: dict | None, source) -> Wind:
+def parse_wind_prior(t: dict | None, source) -> WindPrior:
     if not t:
-        return Wind()
+        return WindPrior()
     check_keys(t, WIND_KEYS, "wind", source)
-    w = Wind()
+    w = WindPrior()
     w.speed = _q(t, "speed", "velocity", "wind", source, required=True, nonneg=True)
     limits.check("wind", w.speed, source=source, field="wind.speed", typed=t["speed"])
     if w.speed > 0 and "from" not in t:
@@ -735,7 +739,7 @@ def _case_from_dict(doc: dict, source: str | None = None, base_dir: Path | None 
                              f"(they are {sep:.3f} m apart, comparable to their uncertainty)", None)
     constraints = parse_constraints(doc.get("constraints"), source, base_dir)
     atmos = parse_atmosphere(doc.get("atmosphere"), source, base_dir)
-    wind = parse_wind(doc.get("wind"), source)
+    wind = parse_wind_prior(doc.get("wind"), source)
     solver = parse_solver(doc.get("solver"), source)
     bullet_id = doc["bullet"] if isinstance(doc.get("bullet"), str) else getattr(proj, "id", None)
     if bullet_list:

@@ -5,7 +5,9 @@ velocity, gravity, constant wind; no Coriolis), same tables (the drag curve's fi
 the atmosphere sampled on a fine height grid), but compiled with numba and advancing blocks of
 trajectories in lock-step so the compiler vectorises across them. It returns the state where each
 trajectory crosses given downrange stations (cubic Hermite inside the step, as the numpy
-integrator does). tests/test_point_mass_fast.py holds it against the numpy integrator.
+integrator does). The derivative is written once (``_acceleration``, inlined into both kernels);
+tests/test_one_derivative.py holds it against PointMass's, tests/test_point_mass_fast.py the paths against
+the numpy integrator.
 
 Without numba the numpy integrator does the same work (slower); ``available()`` tells.
 """
@@ -30,14 +32,38 @@ def available() -> bool:
     return _nb is not None
 
 
+def _acceleration_py(height, vx, vy, vz, wind, g, k0, alt0, cd_grid, rho_tab, a_tab):
+    """The point-mass acceleration (ax, ay, az) of one state, written once for both kernels: drag on the air-relative
+    velocity with Cd(M) and the atmosphere read linearly from their tables, gravity; no Coriolis. Inlined into the
+    kernels (numba ``inline="always"``), so the block kernel's loop over trajectories still vectorises and each
+    kernel keeps its own floating-point flags."""
+    ux = vx - wind[0]
+    uy = vy - wind[1]
+    uz = vz - wind[2]
+    v = np.sqrt(ux * ux + uy * uy + uz * uz)
+    h = min(max((height + alt0) * (1.0 / ALT_STEP), 0.0), rho_tab.shape[0] - 1.000001)
+    ih = int(h)
+    fh = h - ih
+    rho = rho_tab[ih] + fh * (rho_tab[ih + 1] - rho_tab[ih])
+    a = a_tab[ih] + fh * (a_tab[ih + 1] - a_tab[ih])
+    m = min(v / a * (1.0 / GRID_STEP), cd_grid.shape[0] - 1.000001)
+    im = int(m)
+    fm = m - im
+    cd = cd_grid[im] + fm * (cd_grid[im + 1] - cd_grid[im])
+    kk = k0 * rho * cd * v
+    return -kk * ux, -kk * uy - g, -kk * uz
+
+
+if _nb is not None:
+    _acceleration = _nb.njit(inline="always", error_model="numpy")(_acceleration_py)
+else:  # pragma: no cover
+    _acceleration = _acceleration_py
+
+
 def _kernel_py(y0, dt, stations, x_stop, t_max, cd_grid, rho_tab, a_tab, alt0, k0, wind, g, out_t, out_y):
     N = y0.shape[0]
     ns = stations.shape[0]
     nb = (N + BLOCK - 1) // BLOCK
-    inv_gs = 1.0 / GRID_STEP
-    inv_as = 1.0 / ALT_STEP
-    ngrid = cd_grid.shape[0]
-    nalt = rho_tab.shape[0]
     for b in _prange(nb):
         lo = b * BLOCK
         hi = min(N, lo + BLOCK)
@@ -68,26 +94,11 @@ def _kernel_py(y0, dt, stations, x_stop, t_max, cd_grid, rho_tab, a_tab, alt0, k
                 kr = K[stage]
                 # derivative, vectorisable over j (no branches but clamps)
                 for j in range(n):
-                    ux = tmp[j, 3] - wind[0]
-                    uy = tmp[j, 4] - wind[1]
-                    uz = tmp[j, 5] - wind[2]
-                    v = np.sqrt(ux * ux + uy * uy + uz * uz)
-                    h = min(max((tmp[j, 1] + alt0) * inv_as, 0.0), nalt - 1.000001)
-                    ih = int(h)
-                    fh = h - ih
-                    rho = rho_tab[ih] + fh * (rho_tab[ih + 1] - rho_tab[ih])
-                    a = a_tab[ih] + fh * (a_tab[ih + 1] - a_tab[ih])
-                    m = min(v / a * inv_gs, ngrid - 1.000001)
-                    im = int(m)
-                    fm = m - im
-                    cd = cd_grid[im] + fm * (cd_grid[im + 1] - cd_grid[im])
-                    kk = k0 * rho * cd * v
                     kr[j, 0] = tmp[j, 3]
                     kr[j, 1] = tmp[j, 4]
                     kr[j, 2] = tmp[j, 5]
-                    kr[j, 3] = -kk * ux
-                    kr[j, 4] = -kk * uy - g
-                    kr[j, 5] = -kk * uz
+                    kr[j, 3], kr[j, 4], kr[j, 5] = _acceleration(tmp[j, 1], tmp[j, 3], tmp[j, 4], tmp[j, 5], wind, g,
+                                                                 k0, alt0, cd_grid, rho_tab, a_tab)
             k1 = K[0]
             k2 = K[1]
             k3 = K[2]
@@ -168,36 +179,59 @@ def _tables_for(atmosphere):
     return hit[1:]
 
 
+def _tabled(projectile, atmosphere):
+    """(Cd grid, density table, sound-speed table, table offset of the muzzle height, k0 = S / 2m): the projectile
+    and the air as the kernels read them."""
+    rho_tab, a_tab, off = _tables_for(atmosphere)
+    return (np.ascontiguousarray(projectile.drag.grid_cd, float), rho_tab, a_tab, float(atmosphere.altitude_m + off),
+            float(projectile.area / (2.0 * projectile.mass)))
+
+
+def _derivatives_py(y, wind, g, k0, alt0, cd_grid, rho_tab, a_tab, out):
+    for j in range(y.shape[0]):
+        out[j, 0] = y[j, 3]
+        out[j, 1] = y[j, 4]
+        out[j, 2] = y[j, 5]
+        out[j, 3], out[j, 4], out[j, 5] = _acceleration(y[j, 1], y[j, 3], y[j, 4], y[j, 5], wind, g, k0, alt0,
+                                                        cd_grid, rho_tab, a_tab)
+
+
+_derivatives = _nb.njit(error_model="numpy")(_derivatives_py) if _nb is not None else _derivatives_py
+
+
+def derivative(projectile, atmosphere, y: np.ndarray, *, wind=(0.0, 0.0, 0.0), gravity: float = G0) -> np.ndarray:
+    """The kernels' derivative dy/dt (N, 6) at states ``y`` (N, 6), compiled: for holding it against the reference
+    derivative, reconstruct.flight.solvers.point_mass.PointMass (tests/test_one_derivative.py)."""
+    y = np.ascontiguousarray(y, float)
+    cd, rho_tab, a_tab, alt0, k0 = _tabled(projectile, atmosphere)
+    out = np.empty_like(y)
+    _derivatives(y, np.asarray(wind, float), float(gravity), k0, alt0, cd, rho_tab, a_tab, out)
+    return out
+
+
 def crossings(projectile, atmosphere, y0: np.ndarray, stations, *, dt: float = 0.015, t_max: float = 60.0,
               wind=(0.0, 0.0, 0.0), gravity: float = G0):
     """States (N, S, 6) and times (N, S) where each trajectory passes downrange ``stations`` (m)."""
     y0 = np.ascontiguousarray(y0, float)
     st = np.ascontiguousarray(np.sort(np.asarray(stations, float)))
     N = y0.shape[0]
-    rho_tab, a_tab, off = _tables_for(atmosphere)
+    cd, rho_tab, a_tab, alt0, k0 = _tabled(projectile, atmosphere)
     out_t = np.full((N, st.size), np.nan)
     out_y = np.full((N, st.size, 6), np.nan)
     x_stop = np.full(N, st[-1])
-    k0 = projectile.area / (2.0 * projectile.mass)
-    cd = np.ascontiguousarray(projectile.drag.grid_cd, float)
     kernel = _kernel if N > 2 * BLOCK else _kernel_serial
-    kernel(y0, float(dt), st, x_stop, float(t_max), cd, rho_tab, a_tab,
-            float(atmosphere.altitude_m + off), float(k0), np.asarray(wind, float), float(gravity), out_t, out_y)
+    kernel(y0, float(dt), st, x_stop, float(t_max), cd, rho_tab, a_tab, alt0, k0, np.asarray(wind, float),
+           float(gravity), out_t, out_y)
     return out_t, out_y
 
 
 def _path_kernel_py(y0, dt, t_max, x_max, y_floor, cd_grid, rho_tab, a_tab, alt0, k0, wind, g, out):
     """One trajectory, every RK4 step recorded in ``out`` (n_max, 6); returns the number of rows written.
 
-    The derivative is written out again rather than shared with the block kernel: there it sits in a loop over
-    the trajectories of a block that the compiler vectorises, and a call on row views would stop that.
+    The derivative is the block kernel's (_acceleration, inlined).
 
     Stops after the first step that ends below ``y_floor``, beyond ``x_max`` or past ``t_max``.
     """
-    inv_gs = 1.0 / GRID_STEP
-    inv_as = 1.0 / ALT_STEP
-    ngrid = cd_grid.shape[0]
-    nalt = rho_tab.shape[0]
     n_max = out.shape[0]
     y = np.empty(6)
     tmp = np.empty(6)
@@ -216,26 +250,11 @@ def _path_kernel_py(y0, dt, t_max, x_max, y_floor, cd_grid, rho_tab, a_tab, alt0
                 w = 0.5 * dt if stage < 3 else dt
                 for c in range(6):
                     tmp[c] = y[c] + w * K[stage - 1, c]
-            ux = tmp[3] - wind[0]
-            uy = tmp[4] - wind[1]
-            uz = tmp[5] - wind[2]
-            v = np.sqrt(ux * ux + uy * uy + uz * uz)
-            h = min(max((tmp[1] + alt0) * inv_as, 0.0), nalt - 1.000001)
-            ih = int(h)
-            fh = h - ih
-            rho = rho_tab[ih] + fh * (rho_tab[ih + 1] - rho_tab[ih])
-            a = a_tab[ih] + fh * (a_tab[ih + 1] - a_tab[ih])
-            m = min(v / a * inv_gs, ngrid - 1.000001)
-            im = int(m)
-            fm = m - im
-            cd = cd_grid[im] + fm * (cd_grid[im + 1] - cd_grid[im])
-            kk = k0 * rho * cd * v
             K[stage, 0] = tmp[3]
             K[stage, 1] = tmp[4]
             K[stage, 2] = tmp[5]
-            K[stage, 3] = -kk * ux
-            K[stage, 4] = -kk * uy - g
-            K[stage, 5] = -kk * uz
+            K[stage, 3], K[stage, 4], K[stage, 5] = _acceleration(tmp[1], tmp[3], tmp[4], tmp[5], wind, g, k0, alt0,
+                                                                  cd_grid, rho_tab, a_tab)
         for c in range(6):
             y[c] = y[c] + dt / 6.0 * (K[0, c] + 2.0 * K[1, c] + 2.0 * K[2, c] + K[3, c])
             out[n, c] = y[c]
@@ -255,11 +274,9 @@ else:  # pragma: no cover
 def path(projectile, atmosphere, y0, *, dt: float, t_max: float, x_max: float, y_floor: float,
          wind=(0.0, 0.0, 0.0), gravity: float = G0):
     """(t (n,), states (n, 6)) of one trajectory at every RK4 step, compiled; see _path_kernel_py."""
-    rho_tab, a_tab, off = _tables_for(atmosphere)
+    cd, rho_tab, a_tab, alt0, k0 = _tabled(projectile, atmosphere)
     n_max = int(min(t_max / dt, 5e6)) + 2
     out = np.empty((n_max, 6))
-    k0 = projectile.area / (2.0 * projectile.mass)
-    n = _path_kernel(np.asarray(y0, float).ravel(), float(dt), float(t_max), float(x_max), float(y_floor),
-                     np.ascontiguousarray(projectile.drag.grid_cd, float), rho_tab, a_tab,
-                     float(atmosphere.altitude_m + off), float(k0), np.asarray(wind, float), float(gravity), out)
+    n = _path_kernel(np.asarray(y0, float).ravel(), float(dt), float(t_max), float(x_max), float(y_floor), cd,
+                     rho_tab, a_tab, alt0, k0, np.asarray(wind, float), float(gravity), out)
     return np.arange(n) * dt, out[:n].copy()
