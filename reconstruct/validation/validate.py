@@ -22,6 +22,11 @@ import os
 import re
 from reconstruct.physics.atmosphere import StationAtmosphere
 from reconstruct.validation.validation_seed003 import compare
+from reconstruct.validation import validation_seeds
+from reconstruct.physics import drag
+from reconstruct.projectiles.projectile import Projectile
+from reconstruct.inputs.shot import Launch, ModelSettings, Shot
+from reconstruct.flight.simulate import simulate
 
 
 def _reference_dir() -> Path:
@@ -79,11 +84,6 @@ def _num(text):
 
 
 def group_gehtsoft(name: str) -> Group:
-    from reconstruct.physics import drag  # deferred: heavy (scipy)
-    from reconstruct.projectiles.projectile import Projectile  # deferred: heavy (scipy)
-    from reconstruct.inputs.shot import Launch, ModelSettings, Shot  # deferred: heavy (scipy)
-    from reconstruct.flight.simulate import simulate  # deferred: heavy (scipy)
-
     path = _reference_dir() / "reference_outputs" / f"gehtsoft_{name}.txt"
     head, rows = _parse_gehtsoft(path)
     bc_text = head["ammo"][0]
@@ -164,7 +164,6 @@ def group_seed003() -> Group:
 
 
 def _seed_groups(which):
-    from reconstruct.validation import validation_seeds  # deferred: heavy (scipy)
     fn = validation_seeds.seed002_groups if which == "002" else validation_seeds.seed001_groups
     return {g.name: g for g in fn()}
 
@@ -209,7 +208,6 @@ def run_all(only: str | None = None, progress=None, diagnose: bool = True) -> li
     (``Group.diagnosis``). `Group.to_json()` gives the documented `validate --json` objects.
 
     Raises InputError for an unknown group and for a missing or damaged reference file (naming the file)."""
-    from reconstruct.validation.validation_seeds import diagnose_group  # deferred: heavy (scipy)
     names = check_group(only)
     out = []
     for n in names:
@@ -224,6 +222,6 @@ def run_all(only: str | None = None, progress=None, diagnose: bool = True) -> li
         if diagnose and g.reproduced < g.compared:
             if progress is not None:
                 progress.print(f"[dim]  {g.compared - g.reproduced} rows not reproduced: diagnosing …[/]", highlight=False)
-            diagnosis = diagnose_group(n)
+            diagnosis = validation_seeds.diagnose_group(n)
         out.append(replace(g, diagnosis=diagnosis))  # a copy: the seed groups are cached across calls
     return out

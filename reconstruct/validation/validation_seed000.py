@@ -14,11 +14,10 @@ from reconstruct.validation.group import NOT_COMPARED, Group
 from reconstruct.physics.atmosphere import StandardAtmosphere
 from reconstruct.firing.fitting_factors import TABLE4, TABLE5, TABLE6, FACTOR_NAMES, find_theta_unit, seed000_comparison, table6_from_table5
 from reconstruct.projectiles.bullets import seed000_rocket
+from reconstruct.flight.solvers.six_dof import Environment, run_rocket_batch
 
 
 def group_seed000():
-    from reconstruct.flight.solvers.six_dof import Environment, run_rocket_batch  # deferred: heavy (scipy)
-
     g = Group("seed000", "122 mm cargo rocket: burn-out (Table 4), fitting factors (Tables 5, 6)",
               ["Table 1 mass properties, mean thrust 17 600 N constant over 2.3 s from the launcher exit (Figure 2's "
                "measured curve is not in the text), V0 = 26.7 m/s, p0 = 36 rad/s, US Standard Atmosphere, no wind",
@@ -78,6 +77,6 @@ def group_seed000():
 
 
 if __name__ == "__main__":  # pragma: no cover
-    from rich.console import Console
+    from rich.console import Console  # only for running this module as a script
     from reconstruct.validation.group import print_results
     print_results([group_seed000()], Console())

@@ -15,6 +15,12 @@ from dataclasses import dataclass, field
 from reconstruct.physics.atmosphere import StandardAtmosphere
 from reconstruct.physics import aero as aeromod
 from reconstruct.physics.stability import spin_rate
+from reconstruct.physics import drag
+from reconstruct.projectiles.projectile import Projectile
+from reconstruct.inputs.shot import Launch, ModelSettings, Shot
+from reconstruct.flight.simulate import simulate
+from reconstruct.flight.solvers.mpm import simulate_mpm
+from reconstruct.flight.solvers.six_dof import simulate_6dof
 
 
 V0 = 793.0
@@ -68,9 +74,6 @@ class Comparison:
 
 
 def _shot(qe_deg, aero):
-    from reconstruct.physics import drag  # deferred: heavy (scipy)
-    from reconstruct.projectiles.projectile import Projectile  # deferred: heavy (scipy)
-    from reconstruct.inputs.shot import Launch, ModelSettings, Shot  # deferred: heavy (scipy)
     proj = Projectile("7.62 mm M852 168 gr (McCoy)", aero.mass or 0.010886, aero.diameter,
                       drag.from_table(*aero.tables["CD0"], label="McCoy CD0", interpolation="linear"),
                       length=aero.length, twist=TWIST, id="mccoy-308-168-sierra-m852")
@@ -79,9 +82,6 @@ def _shot(qe_deg, aero):
 
 def run_case(qe_deg, model="6dof", aero=None, engine="auto") -> CaseResult:
     """Our values for one elevation: range, apex, impact velocity, final spin (rad/s), TOF, max yaw."""
-    from reconstruct.flight.simulate import simulate  # deferred: heavy (scipy)
-    from reconstruct.flight.solvers.mpm import simulate_mpm  # deferred: heavy (scipy)
-    from reconstruct.flight.solvers.six_dof import simulate_6dof  # deferred: heavy (scipy)
     a = aero or aeromod.mccoy_308_168()
     shot = _shot(qe_deg, a)
     if model == "6dof":

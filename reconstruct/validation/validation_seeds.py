@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.optimize import brentq
 
 from reconstruct.constants import G0
 from reconstruct.projectiles import bullets
@@ -202,7 +203,6 @@ def seed002_groups() -> list[Group]:
 def seed001_groups() -> list[Group]:
     groups = []
     # Table 2: only k = rho S Cd / 2m can be identified; infer it from ONE value (the 45 deg range)
-    from scipy.optimize import brentq  # deferred: heavy (scipy)
     g9 = G0
 
     def run_k(k, v0, qe):
