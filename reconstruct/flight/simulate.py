@@ -10,6 +10,7 @@ from reconstruct.flight.integrate import Event, integrate
 from reconstruct.inputs.shot import Shot
 from reconstruct.flight.solvers.flat_fire import FlatFire, FlatFireAnalytic
 from reconstruct.flight.solvers.point_mass import PointMass, PointMass2D
+from reconstruct.physics.environment import Environment
 from reconstruct.flight.shot_path import (account_for_requests, end_depth, ground_stated, muzzle_state, mach_plain,
                                           output_times, requested_extent, standard_events, to_trajectory)
 from reconstruct.flight.trajectory import Trajectory, summarize
@@ -23,8 +24,7 @@ from reconstruct.flight.solvers.six_dof import simulate_rocket
 def build_model(shot: Shot, **kw):
     s = shot.model.solver
     if s == "point-mass":
-        return PointMass(shot.projectile, shot.atmosphere, shot.wind, shot.model.gravity,
-                         shot.launch.latitude, shot.launch.azimuth, **kw)
+        return PointMass.in_environment(shot.projectile, Environment.of_shot(shot), **kw)
     if s == "flat-fire":
         return FlatFire(shot.projectile, shot.atmosphere, shot.wind, shot.model.gravity)
     if s == "point-mass-2d":
@@ -113,7 +113,7 @@ def _simulate_compiled(shot: Shot) -> Trajectory:
     h = end_depth(shot)
     T, Y = fast.path(shot.projectile, shot.atmosphere, y0, dt=m.dt, t_max=m.max_time, x_max=max_range,
                      y_floor=-h, wind=(w.tail, w.vertical, w.cross), gravity=m.gravity)
-    model = PointMass(shot.projectile, shot.atmosphere, w, m.gravity)
+    model = PointMass.in_environment(shot.projectile, Environment.of_shot(shot))   # no latitude: see _compiled_eligible
     n = T.size
     zeros = np.zeros(n, dtype=int)
     F = model(T, Y, zeros)

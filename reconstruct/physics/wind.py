@@ -2,6 +2,9 @@
 
 ``tail`` blows downrange (+x), ``vertical`` upward (+y), ``cross`` toward +z (from the left).
 A layered wind is piecewise constant by downrange distance or by height above the muzzle.
+
+These are wind *fields* the solvers fly through (via reconstruct.physics.environment.Environment). A case's stated
+wind with its uncertainty, which the inverse solver samples, is a different thing: reconstruct.inputs.scene.WindPrior.
 """
 
 from __future__ import annotations
