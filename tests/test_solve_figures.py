@@ -145,6 +145,25 @@ def test_polygons_drawn_when_present_else_ellipses_labelled_summary(tower, tower
     assert "95 % region, ellipse (summary)" in labels
 
 
+def test_two_branches_are_both_marked_with_their_share(tower, tower_paths):
+    res = copy.copy(tower)
+    res.summary = copy.deepcopy(tower.summary)
+    sh = res.summary["shooter"]
+    near = (np.asarray(sh["position_m"]) + [400.0, 0.0, 0.0]).tolist()
+    sh["branches"] = [{**sh["branches"][0], "branch": 0, "mass": 0.7},
+                      {**sh["branches"][0], "branch": 1, "mass": 0.3, "position_m": near}]
+    sh["position_m"] = None   # a headline that gives two possibilities instead of one point
+    for build in (figures.plan_figure, figures.side_figure):
+        fig = build(res, tower_paths)
+        fig.canvas.draw()
+        labels = [t.get_text() for t in fig.legends[0].get_texts()]
+        assert "solution branches (share of the posterior)" in labels
+        assert "estimate (headline position)" not in labels
+        notes = {t.get_text() for ax in fig.axes for t in ax.texts}
+        assert {"branch 0 (70 %)", "branch 1 (30 %)"} <= notes
+    assert _contains(figures.plan_figure(res, tower_paths).axes[0], np.array(near[:2]))
+
+
 def test_the_same_solve_gives_the_same_svg(tower, tower_paths):
     a = figures._save(figures.plan_figure(tower, tower_paths), "svg")
     b = figures._save(figures.plan_figure(tower, tower_paths), "svg")

@@ -64,6 +64,25 @@ def region_outlines(region: dict | None) -> list[tuple[np.ndarray, bool]]:
     return out
 
 
+def _headline(sh) -> bool:
+    return bool(sh) and sh.get("position_m") is not None
+
+
+def answers(sh: dict | None) -> list[tuple[np.ndarray, str, str]]:
+    """(ENU position, label, marker) of the headline estimate and, with two or more solution branches, of each
+    branch (its share of the posterior in the label)."""
+    if not sh:
+        return []
+    out = []
+    if _headline(sh):
+        out.append((np.asarray(sh["position_m"], float), "estimate (headline position)", "X"))
+    branches = [b for b in sh.get("branches") or [] if b.get("position_m") is not None]
+    if len(branches) > 1:
+        out += [(np.asarray(b["position_m"], float), f"branch {b.get('branch', i)} ({100 * b.get('mass', 0):.0f} %)",
+                 "P") for i, b in enumerate(branches)]
+    return out
+
+
 def line_of_fire(res) -> tuple[np.ndarray, np.ndarray]:
     """(first impact ENU, unit horizontal vector from it toward the shooter) for the side view."""
     item = res.case.path_items()[0]
@@ -172,7 +191,7 @@ def _plan_content(res, paths):
             regions += [(level, xy, is_poly) for xy, is_poly in region_outlines(sh.get(key))]
     st_outl = region_outlines(st_region) if st_pos is not None else []
     focus = [xy for _, xy, _ in regions] + [xy for xy, _ in st_outl]
-    focus += [np.asarray(p[:2], float) for p in ((sh or {}).get("position_m"), st_pos) if p is not None]
+    focus += [pos[:2] for pos, _, _ in answers(sh)] + ([np.asarray(st_pos[:2], float)] if st_pos is not None else [])
     every = focus + [np.array([e.position[:2] for e in res.case.evidence])] + [p["pos"][:, :2] for p in paths]
     return {"sh": sh, "st_pos": st_pos, "st_label": st_label, "st_outl": st_outl, "regions": regions,
             "focus": focus, "every": every}
@@ -202,9 +221,14 @@ def _draw_plan(ax, res, paths, k, limits, *, labels: bool):
         ax.add_patch(Polygon(xy, closed=True, facecolor=colour, edgecolor=colour, alpha=alpha, lw=1.2, zorder=3,
                              label=lab(name) if name not in seen else None))
         seen.add(name)
-    if k["sh"] is not None:
-        ax.plot(*k["sh"]["position_m"][:2], marker="X", ms=10, color=_C["estimate"], ls="none", zorder=6,
-                label=lab("estimate (headline position)"))
+    marks = answers(k["sh"])
+    for i, (pos, name, marker) in enumerate(marks):
+        ax.plot(*pos[:2], marker=marker, ms=10 if marker == "X" else 8, color=_C["estimate"], ls="none", zorder=6,
+                label=lab(name if marker == "X" else "solution branches (share of the posterior)")
+                if marker == "X" or i == len(marks) - 1 else None)
+        if marker != "X":
+            ax.annotate(name, (pos[0], pos[1]), xytext=(5, -10), textcoords="offset points", fontsize=7,
+                        annotation_clip=True)
     if k["st_pos"] is not None:
         sp = k["st_pos"]
         ax.plot([p0[0], sp[0]], [p0[1], sp[1]], color=_C["straight"], ls="--", lw=1.2, zorder=4)
@@ -336,7 +360,10 @@ def side_figure(res, paths: list[dict] | None = None, *, seed: int = 0):
         xs += [float(a.min()), float(a.max())]
         us += [float(p["pos"][:, 2].min()), float(p["pos"][:, 2].max())]
     if sh is not None:
-        u_iv = sh["intervals"].get("u_m")
+        u_iv = (sh.get("intervals") or {}).get("u_m")
+        w = res.solutions.get("weight") if res.solutions else None
+        acc = np.asarray(res.solutions["u_m"])[np.asarray(w) > 0] if w is not None else np.zeros(0)
+        u_all = (float(acc.min()), float(acc.max())) if acc.size else (float(p0[2]), float(p0[2]))
         for key, level, colour, alpha in (("region", 95, _C["r95"], 0.25), ("region_50", 50, _C["r50"], 0.35)):
             outl = region_outlines(sh.get(key))
             if not outl:
@@ -344,7 +371,7 @@ def side_figure(res, paths: list[dict] | None = None, *, seed: int = 0):
             u = u_iv[str(level)] if u_iv else None
             for k, (xy, is_poly) in enumerate(outl):
                 a = along(xy)
-                lo_u, hi_u = u if u else (sh["position_m"][2] - 0.1, sh["position_m"][2] + 0.1)
+                lo_u, hi_u = u if u else u_all
                 kind = "" if is_poly else ", ellipse (summary)"
                 ax.add_patch(Rectangle((a.min(), lo_u), a.max() - a.min(), hi_u - lo_u, facecolor=colour,
                                        edgecolor=colour, alpha=alpha, lw=1.0, zorder=3,
@@ -352,11 +379,16 @@ def side_figure(res, paths: list[dict] | None = None, *, seed: int = 0):
                                        if k == 0 else None))
                 xs += [float(a.min()), float(a.max())]
                 us += [lo_u, hi_u]
-        a = float(along(sh["position_m"])[0])
-        ax.plot(a, sh["position_m"][2], marker="X", ms=10, color=_C["estimate"], ls="none", zorder=6,
-                label="estimate (headline position)")
-        xs.append(a)
-        us.append(float(sh["position_m"][2]))
+        marks = answers(sh)
+        for i, (pos, name, marker) in enumerate(marks):
+            a = float(along(pos)[0])
+            ax.plot(a, pos[2], marker=marker, ms=10 if marker == "X" else 8, color=_C["estimate"], ls="none",
+                    zorder=6, label=(name if marker == "X" else "solution branches (share of the posterior)")
+                    if marker == "X" or i == len(marks) - 1 else None)
+            if marker != "X":
+                ax.annotate(name, (a, pos[2]), xytext=(5, -10), textcoords="offset points", fontsize=7)
+            xs.append(a)
+            us.append(float(pos[2]))
     st_pos, st_label = st.get("position_m"), "straight-line answer"
     if st_pos is None and (st.get("without_region_limits") or {}).get("position_m") is not None:
         st_pos, st_label = st["without_region_limits"]["position_m"], "straight-line answer (ignoring region limits)"
