@@ -133,7 +133,10 @@ class Setup:
 class ExtendedPointMass:
     """Point mass (drag on the air-relative velocity, gravity, wind) plus every catalogue extension, batched.
 
-    State (n, 6): x, y, z, vx, vy, vz in the shot frame. ``rhs(t, y, idx)``.
+    The point mass is the one derivative, :class:`reconstruct.flight.solvers.point_mass.PointMass` (``self.core``),
+    given the Setup's arrays as its per-trajectory parameters; this class adds only what it cannot hold: the rocket
+    proxy's burning mass, thrust and boost lift, and the spin-drift lift. State (n, 6): x, y, z, vx, vy, vz in the
+    shot frame. ``rhs(t, y, idx)``.
     """
 
     def __init__(self, projectile, atmosphere, wind, gravity: float, setup: Setup, motor=None):
