@@ -53,6 +53,10 @@ class ModifiedPointMass:
     yaw_drag_factor: float = 1.0
     drag_curve: object = None        # a DragCurve to use instead of the aero set's CD0 (e.g. a BC)
 
+    @classmethod
+    def in_environment(cls, aero: aeromod.AeroSet, mass: float, env: Environment, **factors) -> "ModifiedPointMass":
+        return cls(aero, mass, env.atmosphere, env.wind, env.gravity, env.latitude, env.azimuth, **factors)
+
     def __post_init__(self):
         self.d = self.aero.diameter
         self.S = math.pi * self.d ** 2 / 4
@@ -117,8 +121,8 @@ def build(shot, aero=None, **factors) -> ModifiedPointMass:
         curve = shot.projectile.drag
     elif drag != "aero":
         raise ValueError("drag: 'aero' (the set's CD0) or 'projectile' (the projectile's drag curve)")
-    return ModifiedPointMass(a, shot.projectile.mass, shot.atmosphere, shot.wind, shot.model.gravity,
-                             shot.launch.latitude, shot.launch.azimuth, drag_curve=curve, **factors)
+    return ModifiedPointMass.in_environment(a, shot.projectile.mass, Environment.of_shot(shot), drag_curve=curve,
+                                            **factors)
 
 
 def simulate_mpm(shot, aero=None, *, form_factor=1.0, lift_factor=1.0, magnus_factor=1.0, yaw_drag_factor=1.0,
