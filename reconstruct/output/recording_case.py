@@ -20,6 +20,7 @@ import os
 
 import numpy as np
 
+from reconstruct.inverse import ellipse_outline, trace
 from reconstruct.output.recording import recording_for
 
 os.environ.setdefault("RERUN_TELEMETRY_ENABLED", "false")
@@ -36,7 +37,6 @@ def _colors(w):
 
 def write_case_recording(path, res, report_text: str | None = None, provenance: dict | None = None,
                          n_candidates: int = 200, n_cloud: int = 5000, seed: int = 0, *, atomic: bool = True) -> None:
-    from reconstruct.inverse import ellipse_outline, trace  # deferred: heavy (scipy)
 
     with recording_for(path, atomic) as (rr, rec):
         rec.log("scene", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)

@@ -38,6 +38,10 @@ from reconstruct.output.recording_case import write_case_recording
 from reconstruct.inputs.observations import load_session as ls
 from reconstruct.diagnosis.model_file import dumps
 from reconstruct.output.recording_diagnose import write_diagnosis
+from reconstruct.output.diagnose_report import markdown as diagnose_markdown
+from reconstruct.output.recording import write_trajectories
+from reconstruct.flight.simulate import simulate
+from reconstruct.diagnosis import diagnose as dg
 from reconstruct.inputs.scene import load_case
 from reconstruct.inputs.shot import load_shot
 
@@ -397,7 +401,6 @@ def solvers() -> tuple[str, ...]:
 
 def simulate_doc(doc: dict, solver: str | None = None, source: str = "TUI simulate form"):
     """Build a Shot from a SHOT document (as the CLI does) and simulate it; returns (shot, trajectory)."""
-    from reconstruct.flight.simulate import simulate  # deferred: looked up at call time (tests patch it at its home)
     d = copy.deepcopy(doc)
     if solver:
         d.setdefault("model", {})["solver"] = solver
@@ -410,7 +413,6 @@ def simulate_doc(doc: dict, solver: str | None = None, source: str = "TUI simula
 
 
 def write_trajectories_rrd(path, trajectories: dict, provenance: dict | None = None):
-    from reconstruct.output.recording import write_trajectories  # deferred: looked up at call time (tests patch it at its home)
     write_trajectories(path, trajectories, provenance=provenance)
 
 
@@ -646,7 +648,6 @@ def diagnose_session(session, *, effects: list[str] | None = None, accept_all: b
                      progress: Callable[[str], None] | None = None) -> DiagnoseView:
     """reconstruct.diagnosis.diagnose.diagnose on a session, as `reconstruct diagnose` runs it; ``effects`` restricts the
     candidates, ``accept_all`` accepts the best of them whatever its evidence (the user chose it)."""
-    from reconstruct.diagnosis import diagnose as dg  # deferred: looked up at call time (tests patch it at its home)
     kw = {}
     if accept_all:
         kw.update(threshold=-1e300, max_effects=max(1, len(effects or [])))
@@ -691,8 +692,7 @@ def candidate_rows(result: dict) -> list[tuple]:
 
 def diagnose_report(view: DiagnoseView) -> str:
     """The Markdown report of reconstruct.output.diagnose_report (as `reconstruct diagnose --report`)."""
-    from reconstruct.output.diagnose_report import markdown  # deferred: name markdown imported differently elsewhere
-    return markdown(view.raw)
+    return diagnose_markdown(view.raw)
 
 
 def diagnose_model_file(view: DiagnoseView) -> str:

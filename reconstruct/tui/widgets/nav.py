@@ -5,6 +5,7 @@ from __future__ import annotations
 from rich.text import Text
 from textual.reactive import reactive
 from textual.widget import Widget
+from textual.widgets import TabbedContent
 
 SCREENS = (("F2", "Case", "case"), ("F3", "Solve", "solve"), ("F4", "Simulate", "simulate"),
            ("F5", "Diagnose", "diagnose"), ("F1", "Help", "help"))
@@ -42,7 +43,6 @@ class NavBar(Widget):
 
 def cycle_tabs(screen, selector: str, step: int) -> None:
     """Move a TabbedContent ``step`` tabs on (the ctrl+PageDown / ctrl+PageUp keys of every screen)."""
-    from textual.widgets import TabbedContent  # deferred: heavy (textual)
     tc = screen.query_one(selector, TabbedContent)
     ids = [p.id for p in tc.query("TabPane")]
     if not ids:
