@@ -103,26 +103,10 @@ class Environment:
             return kind, np.asarray(w.starts, float), np.asarray(w.vectors, float)
         raise ValueError(f"6-DOF: wind of type {type(w).__name__} is not supported")
 
-    @property
-    def z0(self) -> float:
-        return self._air_table[0]
-
-    @property
-    def rho(self) -> np.ndarray:
-        return self._air_table[1]
-
-    @property
-    def a(self) -> np.ndarray:
-        return self._air_table[2]
-
-    @property
-    def wind_kind(self) -> int:
-        return self._wind_table[0]
-
-    @property
-    def wind_starts(self) -> np.ndarray:
-        return self._wind_table[1]
-
-    @property
-    def wind_vecs(self) -> np.ndarray:
-        return self._wind_table[2]
+    # the tables as the compiled engines name them
+    z0 = property(lambda self: self._air_table[0], doc="m, muzzle-relative height of the first table row")
+    rho = property(lambda self: self._air_table[1], doc="kg/m^3, the density every dz from z0")
+    a = property(lambda self: self._air_table[2], doc="m/s, the speed of sound every dz from z0")
+    wind_kind = property(lambda self: self._wind_table[0], doc="WIND_CONSTANT, _LAYERS_BY_RANGE or _BY_HEIGHT")
+    wind_starts = property(lambda self: self._wind_table[1], doc="m, where each layer starts")
+    wind_vecs = property(lambda self: self._wind_table[2], doc="m/s (L, 3), each layer's tail, vertical, cross")
