@@ -29,24 +29,38 @@ def run_case(effect, seed, second=None, scenario=None, **kw):
     return case, diagnose(ses, loso=kw.pop("loso", False), **kw)
 
 
+_RUNS = {}
+
+
+def diagnosed(effect, seed):
+    """The hidden-effect suite's diagnosis of ``effect``, computed once per test process (the tests that look at
+    the same diagnosis share it). One round: the suite asks whether the hidden effect is the one the search names
+    first (every sweep of benchmarks/diagnose_results.md names a bullet's hidden effect in the first round and
+    accepts nothing after it), and what its fit alone recovers."""
+    key = (effect, seed)
+    if key not in _RUNS:
+        _RUNS[key] = run_case(effect, seed, max_effects=1)
+    return _RUNS[key]
+
+
 def fitted(res, name):
-    for d in res["selected_detail"]:
-        if d["effect"] == name:
+    for d in res.selected_detail:
+        if d.effect == name:
             return d
     # indistinguishable partner: the same fitted number (drag_scale <-> air_density)
-    for g in res["indistinguishable"]:
-        if name in g["effects"]:
-            for d in res["selected_detail"]:
-                if d["effect"] in g["effects"]:
+    for g in res.indistinguishable:
+        if name in g.effects:
+            for d in res.selected_detail:
+                if d.effect in g.effects:
                     return d
     return None
 
 
 def named(res, name) -> bool:
-    if name in res["selected"]:
+    if name in res.selected:
         return True
-    return any(name in g["effects"] and set(g["effects"]) & set(res["selected"]) for g in res["indistinguishable"]
-               if {"drag_scale", "air_density"} >= set(g["effects"]) or name in ("air_density",))
+    return any(name in g.effects and set(g.effects) & set(res.selected) for g in res.indistinguishable
+               if {"drag_scale", "air_density"} >= set(g.effects) or name in ("air_density",))
 
 
 def recovered(case, res, name) -> tuple[bool, str]:
@@ -55,13 +69,13 @@ def recovered(case, res, name) -> tuple[bool, str]:
     d = fitted(res, name)
     if d is None:
         return False, "not fitted"
-    p, se = d["parameters"], d["standard_errors"] or {}
+    p, se = d.parameters, d.standard_errors or {}
     if CATALOGUE[name].discrete:
         ok = abs(p["factor"] / truth["factor"] - 1) < 0.03
         return ok, f"factor {p['factor']:.4g} vs {truth['factor']:.4g}"
     if name == "spin_drift":
-        ok = abs(d["drift_m"] / truth["drift_m"] - 1) < 0.25
-        return ok, f"drift {d['drift_m']:.3f} vs {truth['drift_m']:.3f} m"
+        ok = abs(d.drift_m / truth["drift_m"] - 1) < 0.25
+        return ok, f"drift {d.drift_m:.3f} vs {truth['drift_m']:.3f} m"
     if name == "drag_mach_shape":
         k, tv = "slope_per_mach", truth["slope_per_mach"]
         return abs(p[k] - tv) < 0.3 * abs(tv) + 0.02, f"slope {p[k]:.3g} vs {tv:.3g}"
@@ -80,16 +94,23 @@ def recovered(case, res, name) -> tuple[bool, str]:
     return ok, f"{k} {v:.4g} ± {s:.2g} vs truth {tv:.4g}"
 
 
-# the fast subset: draws from a seeded stream over the bullet catalogue (the rocket factors: one draw)
+#: every effect of the catalogue, every run, each with its own seed (a seeded stream); air_density, crosswind and
+#: muzzle_velocity_offset take the seeds of the tests below that look at the same diagnosis or data
 _rng = np.random.default_rng(20240605)
-FAST = [(str(e), int(_rng.integers(1000))) for e in _rng.choice(BULLET_EFFECTS, 9, replace=False)]
-FAST.append((str(_rng.choice(ROCKET_EFFECTS)), int(_rng.integers(1000))))
+SEEDS = {e: int(_rng.integers(1000)) for e in CATALOGUE}
+SEEDS.update(air_density=21, crosswind=8, muzzle_velocity_offset=3)
 
 
-@pytest.mark.parametrize("effect,seed", FAST, ids=[f"{e}-{s}" for e, s in FAST])
-def test_hidden_effect_is_named_and_recovered(effect, seed):
-    case, res = run_case(effect, seed)
-    assert named(res, effect), (effect, res["selected"], res["conclusion"])
+def test_the_hidden_effect_suite_covers_the_whole_catalogue():
+    assert set(SEEDS) == set(CATALOGUE) == set(BULLET_EFFECTS) | set(ROCKET_EFFECTS)
+    assert ROCKET_EFFECTS == ["thrust_factor", "lift_factor", "drag_factor_vs_elevation"]
+
+
+@pytest.mark.parametrize("effect", list(CATALOGUE))
+def test_hidden_effect_is_named_and_recovered(effect):
+    case, res = diagnosed(effect, SEEDS[effect])
+    assert case["truth"]["effects"] == [effect] and effect in case["truth"]["values"]
+    assert named(res, effect), (effect, res.selected, res.conclusion)
     ok, msg = recovered(case, res, effect)
     assert ok, msg
 
@@ -97,42 +118,59 @@ def test_hidden_effect_is_named_and_recovered(effect, seed):
 def test_null_case_names_nothing():
     for seed, scen in ((5, "range"), (6, "tracking")):
         case, res = run_case(None, seed, scenario=scen)
-        assert res["selected"] == [], (scen, res["conclusion"])
-        assert res["conclusion"].startswith("No significant discrepancy")
-        assert res["gain"]["held_out"]["note"]
+        assert res.selected == [], (scen, res.conclusion)
+        assert res.conclusion.startswith("No significant discrepancy")
+        assert res.gain["held_out"]["note"]
 
 
 def test_two_effects_at_once():
     case, res = run_case("crosswind", 17, second="muzzle_velocity_offset", loso=True)
-    assert set(res["selected"]) >= {"crosswind", "muzzle_velocity_offset"}, res["conclusion"]
+    assert set(res.selected) >= {"crosswind", "muzzle_velocity_offset"}, res.conclusion
     for n in ("crosswind", "muzzle_velocity_offset"):
         ok, msg = recovered(case, res, n)
         assert ok, msg
-    g = res["gain"]
+    g = res.gain
     assert g["in_sample"]["reduction_percent"] > 50 and g["held_out"]["reduction_percent"] > 50
     assert g["held_out"]["rms_normalized_extended"] < 1.5
 
 
 def test_indistinguishable_effects_are_reported_with_the_measurement_that_separates_them():
-    case, res = run_case("air_density", 21)
-    groups = [set(g["effects"]) for g in res["indistinguishable"]]
-    assert {"drag_scale", "air_density"} in groups, res["indistinguishable"]
-    assert "cannot tell" in res["conclusion"] and "atmosphere" in res["conclusion"]
+    case, res = diagnosed("air_density", SEEDS["air_density"])
+    groups = [set(g.effects) for g in res.indistinguishable]
+    assert {"drag_scale", "air_density"} in groups, res.indistinguishable
+    assert "cannot tell" in res.conclusion and "atmosphere" in res.conclusion
     ok, msg = recovered(case, res, "air_density")
     assert ok, msg
 
 
 def test_diagnose_table_for_validate():
     """A seed-style table (observed drops and TOFs at ranges) passed as rows; the cause comes back named."""
-    case = hidden_effect_case("muzzle_velocity_offset", np.random.default_rng(3))
+    case, full = diagnosed("muzzle_velocity_offset", SEEDS["muzzle_velocity_offset"])
     rows = [r for r in case["rows"] if "x_m" in r]          # only the target boards, as a paper's table
     res = diagnose_table(rows, session=case["session"], source="seed table (test)")
     assert res["selected"][:1] == ["muzzle_velocity_offset"], res["conclusion"]
     assert "muzzle velocity" in res["conclusion"]
-    json.dumps(res, default=float)
+    # the table API returns the documented JSON: what `diagnose --json` prints, through JSON and back unchanged
+    assert json.loads(json.dumps(res)) == res
+    assert list(res) == list(full.to_json())
+    assert res["session"] == {"title": case["session"]["title"], "source": "seed table (test)", "shots": 5,
+                              "observations": len(rows), "values": res["nominal"]["n"], "model": "point mass",
+                              "integration_step_s": res["numerics"]["integration_step_s"]}
+    # only the table's values are compared (no radar speeds), and they alone recover the offset
+    assert res["nominal"]["n"] < full.nominal.n
+    (d,) = [d for d in res["selected_detail"] if d["effect"] == "muzzle_velocity_offset"]
+    dv, se = d["parameters"]["dv"], d["standard_errors"]["dv"]
+    truth = case["truth"]["values"]["muzzle_velocity_offset"]["dv"]
+    assert abs(dv - truth) <= 0.15 * abs(truth) + 1.0 + 3 * se, (dv, se, truth)
 
 
 # ---------------------------------------------------------------------------------------------- CLI
+DOCUMENTED_KEYS = ["session", "nominal", "candidates", "not_applicable", "selected", "selected_detail",
+                   "indistinguishable", "threshold_delta_bic", "extended", "candidates_tried", "placement", "numerics",
+                   "fit_quality", "outliers", "duplicates", "excluded_rows", "unreached_rows", "verdict", "conclusion",
+                   "warnings", "gain", "provenance"]
+
+
 def _app():
     from reconstruct.cli.diagnose import register
     app = typer.Typer()
@@ -148,13 +186,15 @@ def test_cli_json_report_model_file_and_recording(tmp_path):
     from reconstruct.output.recording import entity_paths
     r = CliRunner().invoke(_app(), ["diagnose", str(ROOT / "cases/sessions/radar_308_crosswind.toml"), "--json",
                                     "--report", str(tmp_path / "r.md"), "--model-file-out", str(tmp_path / "m.toml"),
-                                    "--rrd", str(tmp_path / "d.rrd")])
+                                    "--rrd", str(tmp_path / "d.rrd"), "--no-held-out"])
     assert r.exit_code == 0, r.output
     out = json.loads(r.stdout)
     assert out["selected"] == ["crosswind"]
-    for key in ("nominal", "candidates", "selected", "gain", "provenance"):
-        assert key in out
-    assert "rms" in out["nominal"] and "held_out" in out["gain"]
+    assert list(out) == DOCUMENTED_KEYS     # docs/diagnose.md, "Outputs"; in the order diagnose has printed them
+    assert "rms" in out["nominal"] and "rms_normalized_extended" in out["gain"]["in_sample"]
+    # --no-held-out: no leave-one-shot-out refits (test_two_effects_at_once checks them)
+    assert "rms_normalized_extended" not in out["gain"]["held_out"]
+    assert out["provenance"]["settings"]["leave_one_shot_out"] is False
     assert out["provenance"]["inputs_sha256"]
     assert "crosswind" in (tmp_path / "r.md").read_text()
     from reconstruct.diagnosis.model_file import read_model_file
@@ -182,7 +222,7 @@ def test_extended_model_from_the_file_predicts_the_measured_hits(tmp_path):
     from reconstruct.diagnosis.model_file import read_model_file, simulate_with_model, write_model_file
     from reconstruct.inputs.shot import shot_from_dict
     from reconstruct.flight.simulate import simulate
-    case, res = run_case("crosswind", 8)
+    case, res = diagnosed("crosswind", SEEDS["crosswind"])
     write_model_file(tmp_path / "m.toml", res)
     doc = case["session"]
     sh = doc["shots"][0]
@@ -205,6 +245,6 @@ SWEEP = [(e, s) for e in list(CATALOGUE) for s in (101, 202, 303)]
 @pytest.mark.parametrize("effect,seed", SWEEP, ids=[f"{e}-{s}" for e, s in SWEEP])
 def test_full_sweep(effect, seed):
     case, res = run_case(effect, seed)
-    assert named(res, effect), (effect, res["selected"], res["conclusion"])
+    assert named(res, effect), (effect, res.selected, res.conclusion)
     ok, msg = recovered(case, res, effect)
     assert ok, msg

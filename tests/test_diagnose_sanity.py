@@ -15,7 +15,7 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
-from reconstruct.diagnosis.diagnose import check_step, diagnose
+from reconstruct.diagnosis.diagnose import Duplicate, check_step, diagnose
 from reconstruct.output.diagnose_report import markdown
 from reconstruct.diagnosis.synthetic import hidden_effect_case
 from reconstruct.errors import InputError
@@ -118,9 +118,9 @@ def test_timer_boards_give_no_spurious_time_offset_or_drag_scale(tmp_path):
     assert {(ANCHORS[a], p) for a, p in zip(ses.observations.anchor, ses.observations.placement, strict=True)} == {
         ("x", PLACED_BY_SIGMAS), ("t", PLACED_BY_ONLY)}
     res = diagnose(ses, effects=FEW, loso=False)
-    assert res["selected"] == ["crosswind"], res["conclusion"]
-    assert res["verdict"] == "explained"
-    assert res["placement"]["1"] == [{"at": "x", "rows": 10, "decided_by": PLACED_BY_SIGMAS},
+    assert res.selected == ["crosswind"], res.conclusion
+    assert res.verdict == "explained"
+    assert res.placement["1"] == [{"at": "x", "rows": 10, "decided_by": PLACED_BY_SIGMAS},
                                      {"at": "t", "rows": 15, "decided_by": PLACED_BY_ONLY}]
     md = markdown(res)
     assert "Placement of the observations" in md and "| 1 | x | 10 | sigma columns |" in md
@@ -129,7 +129,7 @@ def test_timer_boards_give_no_spurious_time_offset_or_drag_scale(tmp_path):
         if r.get("sigma_t_s"):
             r["at"] = "t"
     wrong = diagnose(load_session(write_session(tmp_path, rows, cols, name="by_time")), effects=FEW, loso=False)
-    assert {"time_offset", "drag_scale"} & set(wrong["selected"]), wrong["selected"]
+    assert {"time_offset", "drag_scale"} & set(wrong.selected), wrong.selected
 
 
 # ------------------------------------------------------------------------------------- S2: --threshold
@@ -169,13 +169,13 @@ def test_moderate_bad_cell_is_named_as_an_outlier(tmp_path):
     path = write_session(tmp_path, rows, ["shot", "t_s", "x_m", "y_m", "z_m", "v_mps", "at"])
     res = diagnose(load_session(path), effects=["crosswind"], loso=False)
     line = i + 2                                  # the header, then the rows
-    worst = res["outliers"][0]
-    assert (worst["line"], worst["shot"], worst["quantity"]) == (line, "2", "y_m"), res["outliers"][:3]
-    assert worst["standardized"] > 5 and worst["file"] == str(tmp_path / "s.csv")
-    assert f"line {line}" in res["conclusion"] and "outlying" in res["conclusion"]
-    assert len(res["outliers"]) <= 2
+    worst = res.outliers[0]
+    assert (worst.line, worst.shot, worst.quantity) == (line, "2", "y_m"), res.outliers[:3]
+    assert worst.standardized > 5 and worst.file == str(tmp_path / "s.csv")
+    assert f"line {line}" in res.conclusion and "outlying" in res.conclusion
+    assert len(res.outliers) <= 2
     clean = diagnose(load_session(EXAMPLE), effects=["crosswind"], loso=False)
-    assert clean["outliers"] == [] and clean["verdict"] == "explained"
+    assert clean.outliers == [] and clean.verdict == "explained"
 
 
 # ------------------------------------------------------------------------------------- S4: beyond the flight
@@ -184,13 +184,13 @@ def test_row_beyond_the_flight_is_named_and_excluded(tmp_path):
     path = write_session(tmp_path, rows, ["shot", "t_s", "x_m", "y_m", "z_m", "v_mps", "at"])
     res = diagnose(load_session(path), effects=["crosswind", "drag_scale"], loso=False)
     line = len(rows) + 1                          # the header, then the rows: the appended row is the last
-    (ex,) = res["excluded_rows"]
-    assert (ex["line"], ex["shot"], ex["column"], ex["value"]) == (line, "1", "x_m", 1e6)
-    assert "beyond the simulated range" in ex["text"]
-    assert f"line {line}" in res["conclusion"] and "beyond the simulated range" in res["conclusion"]
-    assert res["selected"] == ["crosswind"] and res["verdict"] == "explained"
-    assert res["session"]["observations"] == len(rows) - 1
-    assert any("excluded" in w for w in res["warnings"])
+    (ex,) = res.excluded_rows
+    assert (ex.line, ex.shot, ex.column, ex.value) == (line, "1", "x_m", 1e6)
+    assert "beyond the simulated range" in ex.text
+    assert f"line {line}" in res.conclusion and "beyond the simulated range" in res.conclusion
+    assert res.selected == ["crosswind"] and res.verdict == "explained"
+    assert res.session.observations == len(rows) - 1
+    assert any("excluded" in w for w in res.warnings)
     rows[-1]["x_m"] = "2e6"              # beyond any flight the catalogue covers: refused at reading
     with pytest.raises(InputError, match=f"x_m \\(line {line}\\)"):
         load_session(write_session(tmp_path, rows, ["shot", "t_s", "x_m", "y_m", "z_m", "v_mps", "at"], name="far"))
@@ -201,13 +201,12 @@ def test_duplicated_rows_are_flagged(tmp_path):
     rows = example_rows()
     path = write_session(tmp_path, rows + rows, ["shot", "t_s", "x_m", "y_m", "z_m", "v_mps", "at"])
     res = diagnose(load_session(path), effects=["crosswind"], loso=False)
-    assert len(res["duplicates"]) == len(rows)
-    assert res["duplicates"][0] == {"file": str(tmp_path / "s.csv"), "line": len(rows) + 2, "shot": "1",
-                                    "same_as_line": 2}
-    assert "standard errors would be understated" in res["conclusion"]
-    assert any("repeat earlier rows exactly" in w for w in res["warnings"])
+    assert len(res.duplicates) == len(rows)
+    assert res.duplicates[0] == Duplicate(file=str(tmp_path / "s.csv"), line=len(rows) + 2, shot="1", same_as_line=2)
+    assert "standard errors would be understated" in res.conclusion
+    assert any("repeat earlier rows exactly" in w for w in res.warnings)
     single = diagnose(load_session(EXAMPLE), effects=["crosswind"], loso=False)
-    assert single["duplicates"] == [] and "duplicate" not in single["conclusion"]
+    assert single.duplicates == [] and "duplicate" not in single.conclusion
 
 
 # ------------------------------------------------------------------------------------- S14: not explained
@@ -226,21 +225,21 @@ def test_huge_crosswind_session_is_not_explained(tmp_path):
             continue
     assert ses is not None and abs(ses.wind.cross) >= 100
     res = diagnose(ses, effects=["crosswind", "drag_scale"], loso=False)
-    assert res["fit_quality"]["chi2_per_dof"] > 100 and not res["fit_quality"]["explained"]
-    assert res["verdict"] == "not_explained"
-    assert res["conclusion"].startswith("The data are not explained by the model or any catalogue effect")
-    assert "No significant discrepancy" not in res["conclusion"]
-    assert any("not explained" in w for w in res["warnings"])
+    assert res.fit_quality.chi2_per_dof > 100 and not res.fit_quality.explained
+    assert res.verdict == "not_explained"
+    assert res.conclusion.startswith("The data are not explained by the model or any catalogue effect")
+    assert "No significant discrepancy" not in res.conclusion
+    assert any("not explained" in w for w in res.warnings)
     assert "**not explained**" in markdown(res)
 
 
 def test_fit_judgement_threshold_follows_the_chi2_distribution():
     from reconstruct.diagnosis.diagnose import judge_fit
-    assert judge_fit(250.0, 225, 1)["explained"]                 # chi2/dof 1.1: fine
-    assert judge_fit(2.5 * 1000, 1000, 1)["explained"]           # p tiny but only 2.5x: a caveat, not a failure
-    assert not judge_fit(3.5 * 1000, 1000, 1)["explained"]
-    assert judge_fit(28.0, 7, 0)["explained"]                    # chi2/n = 4 on 7 values: p = 2e-4, not 1e-6
-    assert not judge_fit(60.0, 7, 0)["explained"]                # p = 1.6e-10
+    assert judge_fit(250.0, 225, 1).explained                 # chi2/dof 1.1: fine
+    assert judge_fit(2.5 * 1000, 1000, 1).explained           # p tiny but only 2.5x: a caveat, not a failure
+    assert not judge_fit(3.5 * 1000, 1000, 1).explained
+    assert judge_fit(28.0, 7, 0).explained                    # chi2/n = 4 on 7 values: p = 2e-4, not 1e-6
+    assert not judge_fit(60.0, 7, 0).explained                # p = 1.6e-10
 
 
 # ------------------------------------------------------------------------------------- M9: no candidate
@@ -257,8 +256,8 @@ def test_no_candidate_could_be_tried(tmp_path):
     case = hidden_effect_case(None, np.random.default_rng(5), scenario="range")
     res = diagnose(session_from_dict(case["session"], "null", rows=case["rows"]), effects=["mass_unit_slip"],
                    loso=False)
-    assert res["verdict"] == "no_candidate" and res["fit_quality"]["explained"]
-    assert "No significant discrepancy" not in res["conclusion"]
+    assert res.verdict == "no_candidate" and res.fit_quality.explained
+    assert "No significant discrepancy" not in res.conclusion
 
 
 # ------------------------------------------------------------------------------------- S1: coarse numerics
@@ -275,7 +274,7 @@ def test_coarse_step_is_refused_not_explained_by_unit_slips(tmp_path):
             diagnose(replace(ses, dt=dt), effects=["crosswind"], loso=False)
         assert "model.dt" in str(e.value) and "halving" in str(e.value)
     ev, info = check_step(replace(ses, dt=0.05))                 # a fine stated step passes unchanged
-    assert ev.dt == 0.05 and info["half_step_change_sigma"] < 1
+    assert ev.dt == 0.05 and info.half_step_change_sigma < 1
 
 
 def test_automatic_step_is_refined_for_very_precise_data():
@@ -283,6 +282,6 @@ def test_automatic_step_is_refined_for_very_precise_data():
     sd = SigmaDefaults(t=1e-8, position=1e-7, position_per_range=0.0, velocity=1e-6, velocity_fraction=0.0)
     obs = read_observations_csv(EXAMPLE.with_suffix(".csv"), ses.shot_ids, sd)
     ev, info = check_step(replace(ses, observations=obs, sigma=sd))
-    assert info["refined_from_s"] == 0.02 and ev.dt < 0.02
+    assert info.refined_from_s == 0.02 and ev.dt < 0.02
     ev0, info0 = check_step(ses)                                  # the example itself keeps its step
-    assert ev0.dt == 0.02 and info0["refined_from_s"] is None
+    assert ev0.dt == 0.02 and info0.refined_from_s is None

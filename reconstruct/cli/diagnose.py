@@ -23,7 +23,8 @@ def _err(msg: str):
 
 def run_diagnose(session_file: Path, *, json_out=False, rrd=None, report=None, model_file_out=None,
                  effects: Optional[str] = None, threshold: float = 10.0, no_loso: bool = False,
-                 quiet: bool = False, command=None) -> dict:
+                 quiet: bool = False, command=None):
+    """(the Diagnosis, whether an output took stdout)."""
     from reconstruct.output import report as rep  # deferred: heavy (the library and scipy load only for the command that runs)
     from reconstruct.diagnosis.diagnose import diagnose  # deferred: heavy (the library and scipy load only for the command that runs)
     from reconstruct.output.diagnose_report import markdown  # deferred: heavy (the library and scipy load only for the command that runs)
@@ -53,9 +54,9 @@ def run_diagnose(session_file: Path, *, json_out=False, rrd=None, report=None, m
         say = (lambda m: None) if quiet else (lambda m: _err(m))
         res = diagnose(ses, effects=eff, threshold=threshold, loso=not no_loso, progress=say)
         # the inputs' plausible-but-unusual values (limits.py) first, then the verdict's own caveats
-        res["warnings"] = list(getattr(ses, "warnings", [])) + list(res.get("warnings", []))
-        res["provenance"] = rep.provenance(list(ses.inputs), seed=None, command=command, settings={
-            "model": res["session"]["model"], "integrator": "rk4", "dt_s": res["session"]["integration_step_s"],
+        res.warnings = list(getattr(ses, "warnings", [])) + list(res.warnings)
+        res.provenance = rep.provenance(list(ses.inputs), seed=None, command=command, settings={
+            "model": res.session.model, "integrator": "rk4", "dt_s": res.session.integration_step_s,
             "threshold_delta_bic": threshold, "effects": eff or "all", "leave_one_shot_out": not no_loso})
         text = markdown(res)
         if report is not None:
@@ -67,8 +68,8 @@ def run_diagnose(session_file: Path, *, json_out=False, rrd=None, report=None, m
             outs.write_with("--rrd", lambda tmp: write_diagnosis(tmp, res, text, atomic=False),
                             isolated=True)   # rerun's writer can block on a full disk: a child, time-limited
         outs.commit()
-        res["_stdout_taken"] = outs.uses_stdout   # `--report -`: the command prints nothing else on stdout
-    return res
+        stdout_taken = outs.uses_stdout   # `--report -`: the command prints nothing else on stdout
+    return res, stdout_taken
 
 
 def register(app: typer.Typer) -> None:
@@ -88,14 +89,15 @@ def register(app: typer.Typer) -> None:
         from reconstruct.diagnosis.diagnose import to_json  # deferred: heavy (the library and scipy load only for the command that runs)
         from reconstruct.output.diagnose_report import markdown  # deferred: heavy (the library and scipy load only for the command that runs)
         try:
-            res = run_diagnose(session_file, json_out=json_out, rrd=rrd, report=report, model_file_out=model_file_out,
-                               effects=effects, threshold=threshold, no_loso=no_loso, command=sys.argv)
+            res, stdout_taken = run_diagnose(session_file, json_out=json_out, rrd=rrd, report=report,
+                                             model_file_out=model_file_out, effects=effects, threshold=threshold,
+                                             no_loso=no_loso, command=sys.argv)
         except (InputError, ValueError, KeyError) as exc:
             cli_common.fail(exc, cli_common.EXIT_INPUT, json_out=json_out)  # with --json also the error object
-        for w in res.get("warnings", []):     # the verdict's caveats also reach a reader of stderr
+        for w in res.warnings:     # the verdict's caveats also reach a reader of stderr
             say_warning(w)
         if json_out:
             print(rep.dumps(to_json(res)))
             return
-        if not res.get("_stdout_taken"):
+        if not stdout_taken:
             print(markdown(res))

@@ -26,7 +26,7 @@ Every run of the model is one call of the batched integrator over configs x shot
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 from scipy.optimize import least_squares, lsq_linear
@@ -698,12 +698,224 @@ def _gain_block(prob: Problem, raw_nom, raw_ext) -> dict:
     return out
 
 
-def check_candidate_effects(session: Session) -> None:
-    """The session's ``candidate_effects`` are catalogue names (checked here, before any work, and not where the
-    session is read: inputs/ does not import diagnosis/)."""
-    for j, c in enumerate(session.candidate_effects or []):
-        if c not in CATALOGUE:
-            raise InputError(session.source, f"candidate_effects[{j}]", "one of " + ", ".join(CATALOGUE), c)
+# ------------------------------------------------------------------------------------------------
+# the result: dataclasses, turned into the documented JSON (docs/diagnose.md, "Outputs") by to_json()
+# ------------------------------------------------------------------------------------------------
+def _record(obj) -> dict:
+    return asdict(obj)
+
+
+@dataclass(kw_only=True)
+class SessionSummary:
+    title: str
+    source: str | None
+    shots: int
+    observations: int        # rows kept
+    values: int              # compared values
+    model: str
+    integration_step_s: float
+
+
+@dataclass(kw_only=True)
+class NominalSummary:
+    rms: dict                # per quantity column, in its unit
+    rms_normalized: float | None
+    chi2: float
+    n: int
+    bic: float
+    chi2_per_dof: float
+    per_shot: dict
+    pattern: dict
+    pattern_text: list
+
+
+@dataclass(kw_only=True)
+class ExtendedSummary:
+    chi2: float
+    bic: float
+    chi2_per_dof: float
+
+
+@dataclass(kw_only=True)
+class Candidate:
+    """One effect tried in one round (on top of ``with_effects``)."""
+
+    effect: str
+    round: int
+    with_effects: list
+    parameters: dict         # SI
+    standard_errors: dict
+    units: dict
+    chi2: float
+    k: int
+    bic: float
+    delta_bic: float         # = the evidence: the BIC decrease against the round's base model
+    refined: bool
+    sentence: str
+
+    def to_json(self) -> dict:
+        return {"effect": self.effect, "round": self.round, "with": list(self.with_effects),
+                "parameters": self.parameters, "standard_errors": self.standard_errors, "units": self.units,
+                "chi2": self.chi2, "k": self.k, "bic": self.bic, "delta_bic": self.delta_bic,
+                "evidence": self.delta_bic, "refined": self.refined, "sentence": self.sentence}
+
+
+@dataclass(kw_only=True)
+class SelectedEffect:
+    effect: str
+    parameters: dict
+    standard_errors: dict
+    units: dict
+    sentence: str
+    drift_m: float | None = None     # spin drift only: the drift of the fitted law at at_t_s
+    at_t_s: float | None = None
+
+    def to_json(self) -> dict:
+        out = {"effect": self.effect, "parameters": self.parameters, "standard_errors": self.standard_errors,
+               "units": self.units, "sentence": self.sentence}
+        if self.effect == "spin_drift":
+            out.update(drift_m=self.drift_m, at_t_s=self.at_t_s)
+        return out
+
+
+@dataclass(kw_only=True)
+class Indistinguishable:
+    effects: list
+    round: int
+    delta_bic: dict          # name -> BIC above the winner's
+    separate_by: str
+
+
+@dataclass(kw_only=True)
+class StepCheck:
+    """The numerics check: the nominal run against one at half the RK4 step."""
+
+    integration_step_s: float
+    stated_in_session: bool
+    half_step_change_sigma: float
+    tolerance_sigma: float
+    refined_from_s: float | None = None
+
+
+@dataclass(kw_only=True)
+class FitQuality:
+    chi2: float
+    dof: int
+    chi2_per_dof: float
+    p_value: float
+    explained: bool
+    rule: str
+
+
+@dataclass(kw_only=True)
+class Outlier:
+    file: str
+    line: int
+    shot: str
+    quantity: str
+    residual: float
+    unit: str
+    standardized: float
+    limit: float
+
+
+@dataclass(kw_only=True)
+class Duplicate:
+    file: str
+    line: int
+    shot: str
+    same_as_line: int
+
+
+@dataclass(kw_only=True)
+class UnplacedRow:
+    """A row whose point the best model's path never reaches."""
+
+    file: str
+    line: int
+    shot: str
+    at: str
+    column: str
+    value: float
+    reason: str
+    text: str
+
+
+#: the old dict's private entries, for callers written against it (reconstruct/tui/adapters.py)
+_INTERNAL_KEYS = {"_final": "final", "_evaluator": "evaluator", "_pred": "predictions"}
+
+
+@dataclass(kw_only=True)
+class Diagnosis:
+    """The result of ``diagnose``: what the JSON holds (``to_json()``), and the run behind it (``evaluator``,
+    ``final``, ``nominal_prediction``, ``extended_prediction``) that the report's plots and the recording use."""
+
+    session: SessionSummary
+    nominal: NominalSummary
+    candidates: list         # Candidate, every effect tried in every round
+    not_applicable: dict     # name -> why not
+    selected: list           # names
+    selected_detail: list    # SelectedEffect
+    indistinguishable: list  # Indistinguishable
+    threshold_delta_bic: float
+    extended: ExtendedSummary
+    candidates_tried: list
+    placement: dict
+    numerics: StepCheck
+    fit_quality: FitQuality
+    outliers: list           # Outlier, worst first
+    duplicates: list         # Duplicate
+    excluded_rows: list      # UnplacedRow
+    unreached_rows: list     # UnplacedRow
+    verdict: str = ""
+    conclusion: str = ""
+    warnings: list = field(default_factory=list)
+    gain: dict = field(default_factory=dict)
+    provenance: dict | None = None   # set by the command that ran it
+    # the run (not in the JSON)
+    evaluator: Evaluator = field(repr=False)
+    final: Fit = field(repr=False)
+    nominal_prediction: np.ndarray = field(repr=False)     # (rows, 5) t, x, y, z, v
+    extended_prediction: np.ndarray = field(repr=False)
+
+    @property
+    def predictions(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.nominal_prediction, self.extended_prediction
+
+    def to_json(self) -> dict:
+        out = {"session": _record(self.session), "nominal": _record(self.nominal),
+               "candidates": [c.to_json() for c in self.candidates], "not_applicable": dict(self.not_applicable),
+               "selected": list(self.selected), "selected_detail": [d.to_json() for d in self.selected_detail],
+               "indistinguishable": [_record(g) for g in self.indistinguishable],
+               "threshold_delta_bic": self.threshold_delta_bic, "extended": _record(self.extended),
+               "candidates_tried": list(self.candidates_tried), "placement": self.placement,
+               "numerics": _record(self.numerics), "fit_quality": _record(self.fit_quality),
+               "outliers": [_record(o) for o in self.outliers], "duplicates": [_record(d) for d in self.duplicates],
+               "excluded_rows": [_record(u) for u in self.excluded_rows],
+               "unreached_rows": [_record(u) for u in self.unreached_rows],
+               "verdict": self.verdict, "conclusion": self.conclusion, "warnings": list(self.warnings),
+               "gain": self.gain}
+        if self.provenance is not None:
+            out["provenance"] = self.provenance
+        return out
+
+    # dict access, for callers written against the old dict result (reconstruct/tui/adapters.py); new code
+    # reads the attributes
+    def __getitem__(self, key):
+        if key in _INTERNAL_KEYS:
+            return getattr(self, _INTERNAL_KEYS[key])
+        return self.to_json()[key]
+
+    def __contains__(self, key) -> bool:
+        return key in _INTERNAL_KEYS or key in self.to_json()
+
+    def get(self, key, default=None):
+        return self[key] if key in self else default
+
+    def __setitem__(self, key, value):
+        if key not in ("provenance", "warnings"):
+            raise KeyError(f"{key!r}: only provenance and warnings are set after the diagnosis")
+        setattr(self, key, value)
 
 
 def check_candidate_effects(session: Session) -> None:
@@ -717,8 +929,8 @@ def check_candidate_effects(session: Session) -> None:
 def diagnose(session: Session, *, effects: list[str] | None = None, threshold: float = DEFAULT_THRESHOLD,
              max_effects: int = 3, refine_top: int = 3, loso: bool = True, progress=None,
              seed: int | None = None, _excluded: list | None = None, _keep: np.ndarray | None = None,
-             _step: dict | None = None) -> dict:
-    """The full diagnosis of a session (see the module docstring). Returns the JSON-able result.
+             _step: StepCheck | None = None) -> Diagnosis:
+    """The full diagnosis of a session (see the module docstring); ``to_json()`` of the result is the JSON.
 
     ``_excluded`` / ``_keep`` / ``_step`` are internal: the rows a first pass excluded (beyond the best model's
     path), the mask of the rows kept, and its step check, when the search is redone without those rows."""
@@ -726,12 +938,11 @@ def diagnose(session: Session, *, effects: list[str] | None = None, threshold: f
     if isinstance(threshold, float) and math.isnan(threshold):   # NaN would accept every candidate
         check_threshold(threshold)
     check_candidate_effects(session)
-    check_candidate_effects(session)
     if _step is None:
         ev, step = check_step(session, say)
     else:
         step = _step
-        ev = Evaluator(session, dt=step["integration_step_s"], keep=_keep)
+        ev = Evaluator(session, dt=step.integration_step_s, keep=_keep)
     ctx = ev.ctx
     prob = Problem(ev, _keep)
     cand_names, skipped = _applicable(ev, effects or session.candidate_effects)
@@ -796,10 +1007,9 @@ def diagnose(session: Session, *, effects: list[str] | None = None, threshold: f
         for n in ranked:
             f = fits[n]
             par, se, units, sent = _params_json(f, n, ctx, ev)
-            stage.append({"effect": n, "round": rnd + 1, "with": [x for x, _ in selected], "parameters": par,
-                          "standard_errors": se, "units": units, "chi2": f.chi2, "k": f.k, "bic": f.bic,
-                          "delta_bic": current.bic - f.bic, "evidence": current.bic - f.bic, "refined": f.refined,
-                          "sentence": sent})
+            stage.append(Candidate(effect=n, round=rnd + 1, with_effects=[x for x, _ in selected], parameters=par,
+                                   standard_errors=se, units=units, chi2=f.chi2, k=f.k, bic=f.bic,
+                                   delta_bic=current.bic - f.bic, refined=f.refined, sentence=sent))
         candidates_json.extend(stage)
         rounds.append({"round": rnd + 1, "base": [x for x, _ in selected], "base_bic": current.bic,
                        "best": refined[0] if refined else None})
@@ -819,9 +1029,9 @@ def diagnose(session: Session, *, effects: list[str] | None = None, threshold: f
                 and current.bic - fits[n].bic >= threshold]
         if ties:
             grp = [win] + ties
-            indist.append({"effects": grp, "round": rnd + 1,
-                           "delta_bic": {n: fits[n].bic - fw.bic for n in ties},
-                           "separate_by": _separation(ev, prob, fits, grp)})
+            indist.append(Indistinguishable(effects=grp, round=rnd + 1,
+                                            delta_bic={n: fits[n].bic - fw.bic for n in ties},
+                                            separate_by=_separation(ev, prob, fits, grp)))
         selected.append((win, fw))
         current = fw
         remaining = [n for n in remaining if n != win]
@@ -840,45 +1050,35 @@ def diagnose(session: Session, *, effects: list[str] | None = None, threshold: f
         every_shot = np.unique(obs.shot[keep]).size == len(session.shots)
         if _excluded is None and unplaced.sum() <= MAX_EXCLUDED_FRACTION * len(obs) and every_shot:
             for u in unplaced_info:
-                say(f"excluded: {u['text']}")
+                say(f"excluded: {u.text}")
             return diagnose(session, effects=effects, threshold=threshold, max_effects=max_effects,
                             refine_top=refine_top, loso=loso, progress=progress, seed=seed,
                             _excluded=unplaced_info, _keep=keep, _step=step)
     dof = max(prob.n - final.k, 1)
-    result = {
-        "session": {"title": session.title, "source": session.source, "shots": len(session.shots),
-                    "observations": int(kept.sum()), "values": prob.n,
-                    "model": "point-mass rocket proxy" if session.motor else "point mass",
-                    "integration_step_s": ev.dt},
-        "nominal": {"rms": rms_q, "rms_normalized": _rms(r_nom), "chi2": nominal.chi2, "n": prob.n,
-                    "bic": nominal.bic, "chi2_per_dof": nominal.chi2 / max(prob.n, 1), "per_shot": per_shot,
-                    "pattern": pat, "pattern_text": pattern_sentences(pat)},
-        "candidates": candidates_json,
-        "not_applicable": skipped,
-        "selected": sel_names,
-        "selected_detail": [],
-        "indistinguishable": indist,
-        "threshold_delta_bic": threshold,
-        "extended": {"chi2": final.chi2, "bic": final.bic, "chi2_per_dof": final.chi2 / dof},
-        "candidates_tried": list(cand_names),
-        "placement": placement_summary(session, obs),
-        "numerics": step,
-        "fit_quality": judge_fit(final.chi2, prob.n, final.k),
-        "outliers": find_outliers(session, prob, P_ext),
-        "duplicates": duplicate_rows(session, obs),
-        "excluded_rows": list(_excluded or []),
-        "unreached_rows": unplaced_info,
-    }
+    details = []
     for n, _ in selected:
         par, se, units, sent = _params_json(final, n, ctx, ev)
-        detail = {"effect": n, "parameters": par, "standard_errors": se, "units": units, "sentence": sent}
-        if n == "spin_drift":
-            detail["drift_m"] = ctx.spin_drift_m
-            detail["at_t_s"] = ctx.max_t
-        result["selected_detail"].append(detail)
-    result["verdict"] = _verdict(result)
-    result["conclusion"] = _conclusion(result)
-    result["warnings"] = _warnings(result)
+        spin = n == "spin_drift"
+        details.append(SelectedEffect(effect=n, parameters=par, standard_errors=se, units=units, sentence=sent,
+                                      drift_m=ctx.spin_drift_m if spin else None, at_t_s=ctx.max_t if spin else None))
+    result = Diagnosis(
+        session=SessionSummary(title=session.title, source=session.source, shots=len(session.shots),
+                               observations=int(kept.sum()), values=prob.n,
+                               model="point-mass rocket proxy" if session.motor else "point mass",
+                               integration_step_s=ev.dt),
+        nominal=NominalSummary(rms=rms_q, rms_normalized=_rms(r_nom), chi2=nominal.chi2, n=prob.n, bic=nominal.bic,
+                               chi2_per_dof=nominal.chi2 / max(prob.n, 1), per_shot=per_shot, pattern=pat,
+                               pattern_text=pattern_sentences(pat)),
+        candidates=candidates_json, not_applicable=skipped, selected=sel_names, selected_detail=details,
+        indistinguishable=indist, threshold_delta_bic=threshold,
+        extended=ExtendedSummary(chi2=final.chi2, bic=final.bic, chi2_per_dof=final.chi2 / dof),
+        candidates_tried=list(cand_names), placement=placement_summary(session, obs), numerics=step,
+        fit_quality=judge_fit(final.chi2, prob.n, final.k), outliers=find_outliers(session, prob, P_ext),
+        duplicates=duplicate_rows(session, obs), excluded_rows=list(_excluded or []), unreached_rows=unplaced_info,
+        evaluator=ev, final=final, nominal_prediction=P0, extended_prediction=P_ext)
+    result.verdict = _verdict(result)
+    result.conclusion = _conclusion(result)
+    result.warnings = _warnings(result)
     say("gain: in-sample and leave-one-shot-out")
     gain = {"in_sample": _gain_block(prob, prob.raw(P0), prob.raw(P_ext))}
     if loso and selected and len(session.shots) >= 2:
@@ -887,10 +1087,7 @@ def diagnose(session: Session, *, effects: list[str] | None = None, threshold: f
         gain["held_out"] = {"note": "needs two or more shots"}
     else:
         gain["held_out"] = {"note": "nothing selected: the extended model is the nominal one"}
-    result["gain"] = gain
-    result["_final"] = final        # internal (stripped by to_json)
-    result["_pred"] = (P0, P_ext)
-    result["_evaluator"] = ev
+    result.gain = gain
     return result
 
 
@@ -910,7 +1107,7 @@ def check_threshold(threshold) -> float:
     return t
 
 
-def check_step(session: Session, say=lambda m: None) -> tuple[Evaluator, dict]:
+def check_step(session: Session, say=lambda m: None) -> tuple[Evaluator, StepCheck]:
     """Compare the nominal run with one at half the RK4 step: the numerics must not move any compared value by
     STEP_TOLERANCE_SIGMA sigmas. A step stated in the session ([model] dt) that fails is refused (InputError
     naming model.dt); the automatic step is halved (up to three times) until it passes."""
@@ -928,8 +1125,8 @@ def check_step(session: Session, say=lambda m: None) -> tuple[Evaluator, dict]:
         return float(np.max(np.abs(a - b)[fa] / obs.sigmas[r, q][fa])) if fa.any() else 0.0
 
     z = moved(ev)
-    info = {"integration_step_s": ev.dt, "stated_in_session": session.dt is not None,
-            "half_step_change_sigma": z, "tolerance_sigma": STEP_TOLERANCE_SIGMA, "refined_from_s": None}
+    info = StepCheck(integration_step_s=ev.dt, stated_in_session=session.dt is not None, half_step_change_sigma=z,
+                     tolerance_sigma=STEP_TOLERANCE_SIGMA)
     if z <= STEP_TOLERANCE_SIGMA:
         return ev, info
     if session.dt is not None:
@@ -947,26 +1144,26 @@ def check_step(session: Session, say=lambda m: None) -> tuple[Evaluator, dict]:
             break
     say(f"numerics: the automatic step {first:g} s moved the model by more than {STEP_TOLERANCE_SIGMA:g} sigma "
         f"when halved; using {ev.dt:g} s")
-    info.update(integration_step_s=ev.dt, half_step_change_sigma=z, refined_from_s=first)
+    info = replace(info, integration_step_s=ev.dt, half_step_change_sigma=z, refined_from_s=first)
     return ev, info
 
 
-def judge_fit(chi2: float, n: int, k: int) -> dict:
+def judge_fit(chi2: float, n: int, k: int) -> FitQuality:
     """Is the best model's chi2 consistent with the stated sigmas? (NOT_EXPLAINED_P and _FACTOR.)"""
     dof = max(n - k, 1)
     ratio = chi2 / dof if math.isfinite(chi2) else math.inf
     p = float(chi2_distribution.sf(chi2, dof)) if math.isfinite(chi2) else 0.0
     explained = not (p < NOT_EXPLAINED_P and ratio > NOT_EXPLAINED_FACTOR)
-    return {"chi2": chi2, "dof": dof, "chi2_per_dof": ratio, "p_value": p, "explained": explained,
-            "rule": f"not explained when p < {NOT_EXPLAINED_P:g} (chi2 with {dof} degrees of freedom) "
-                    f"and chi2/dof > {NOT_EXPLAINED_FACTOR:g}"}
+    return FitQuality(chi2=chi2, dof=dof, chi2_per_dof=ratio, p_value=p, explained=explained,
+                      rule=f"not explained when p < {NOT_EXPLAINED_P:g} (chi2 with {dof} degrees of freedom) "
+                           f"and chi2/dof > {NOT_EXPLAINED_FACTOR:g}")
 
 
 def _row_id(session: Session, obs: Observations, i: int) -> dict:
     return {"file": obs.source, "line": int(obs.line[i]), "shot": session.shots[int(obs.shot[i])].id}
 
 
-def find_outliers(session: Session, prob: Problem, pred: np.ndarray) -> list[dict]:
+def find_outliers(session: Session, prob: Problem, pred: np.ndarray) -> list[Outlier]:
     """Values whose standardized residual after the best fit stands out (OUTLIER_Z, robust scale), worst first."""
     z = prob.standardized(pred)
     ok = np.isfinite(z)
@@ -981,12 +1178,12 @@ def find_outliers(session: Session, prob: Problem, pred: np.ndarray) -> list[dic
     for i in idx[np.argsort(-np.abs(z[idx]))]:
         row = int(prob.rows[i])
         col = COLUMN_OF[QUANTITIES[prob.qs[i]]]
-        out.append({**_row_id(session, obs, row), "quantity": col, "residual": float(raw[i]),
-                    "unit": UNIT_OF[QUANTITIES[prob.qs[i]]], "standardized": float(z[i]), "limit": limit})
+        out.append(Outlier(**_row_id(session, obs, row), quantity=col, residual=float(raw[i]),
+                           unit=UNIT_OF[QUANTITIES[prob.qs[i]]], standardized=float(z[i]), limit=limit))
     return out
 
 
-def duplicate_rows(session: Session, obs: Observations) -> list[dict]:
+def duplicate_rows(session: Session, obs: Observations) -> list[Duplicate]:
     """Rows that repeat an earlier row exactly (shot, placement, every value and sigma)."""
     if len(obs) < 2:
         return []
@@ -998,7 +1195,7 @@ def duplicate_rows(session: Session, obs: Observations) -> list[dict]:
     for i in range(len(obs)):
         j = int(first[inverse[i]])
         if j != i:
-            out.append({**_row_id(session, obs, i), "same_as_line": int(obs.line[j])})
+            out.append(Duplicate(**_row_id(session, obs, i), same_as_line=int(obs.line[j])))
     return out
 
 
@@ -1025,7 +1222,7 @@ _STOP_WHY = {0: "it reached every other observation of the shot", 1: "the path d
              2: "it fell 50 m below the lowest observed height", -1: "at the 600 s limit"}
 
 
-def _describe_unplaced(session: Session, ev: Evaluator, i: int) -> dict:
+def _describe_unplaced(session: Session, ev: Evaluator, i: int) -> UnplacedRow:
     obs = ev.obs
     j = int(obs.shot[i])
     t_end, y_end, why = ev.last_stop
@@ -1038,7 +1235,7 @@ def _describe_unplaced(session: Session, ev: Evaluator, i: int) -> dict:
     text = (f"{rid['file']} line {rid['line']} (shot {rid['shot']}, {col} = {value:.6g}): {label} — the best model's "
             f"path of shot {rid['shot']} ends at t = {t_end[j]:.3g} s, x = {y_end[j, 0]:.5g} m, y = {y_end[j, 1]:.4g} m "
             f"({_STOP_WHY.get(int(why[j]), 'stopped')})")
-    return {**rid, "at": kind, "column": col, "value": value, "reason": label, "text": text}
+    return UnplacedRow(**rid, at=kind, column=col, value=value, reason=label, text=text)
 
 
 def _loso(ev: Evaluator, final: Fit, raw_nom, iterations: int = 3, keep: np.ndarray | None = None) -> dict:
@@ -1137,101 +1334,102 @@ def p_text(p: float) -> str:
     return "p < 1e-300" if p == 0 else f"p = {p:.2g}"
 
 
-def _verdict(res: dict) -> str:
+def _verdict(res: Diagnosis) -> str:
     """no_candidate | not_explained | explained | no_discrepancy."""
-    if not res["candidates_tried"]:
+    if not res.candidates_tried:
         return "no_candidate"
-    if not res["fit_quality"]["explained"]:
+    if not res.fit_quality.explained:
         return "not_explained"
-    return "explained" if res["selected"] else "no_discrepancy"
+    return "explained" if res.selected else "no_discrepancy"
 
 
-def _outlier_text(o: dict) -> str:
-    return (f"{o['file']} line {o['line']} (shot {o['shot']}, {o['quantity']}: residual {o['residual']:+.4g} "
-            f"{o['unit']}, standardized {o['standardized']:+.3g})")
+def _outlier_text(o: Outlier) -> str:
+    return (f"{o.file} line {o.line} (shot {o.shot}, {o.quantity}: residual {o.residual:+.4g} "
+            f"{o.unit}, standardized {o.standardized:+.3g})")
 
 
-def _conclusion(res: dict) -> str:
-    fq = res["fit_quality"]
-    fit_text = (f"χ²/dof = {fq['chi2_per_dof']:.4g} for n = {res['nominal']['n']} values ({p_text(fq['p_value'])})")
-    verdict = res["verdict"]
+def _conclusion(res: Diagnosis) -> str:
+    fq = res.fit_quality
+    fit_text = (f"χ²/dof = {fq.chi2_per_dof:.4g} for n = {res.nominal.n} values ({p_text(fq.p_value)})")
+    verdict = res.verdict
     if verdict == "no_candidate":
-        skipped = "; ".join(f"{k}: {v}" for k, v in res["not_applicable"].items()) or "none were asked for"
+        skipped = "; ".join(f"{k}: {v}" for k, v in res.not_applicable.items()) or "none were asked for"
         s = (f"No candidate effect could be tried, so nothing was tested ({skipped}). The nominal model leaves "
              f"{fit_text}.")
-        if not fq["explained"]:
+        if not fq.explained:
             s += " The data are not explained by the nominal model."
     elif verdict == "not_explained":
-        model = "the nominal model" + (" + " + " + ".join(res["selected"]) if res["selected"] else "")
+        model = "the nominal model" + (" + " + " + ".join(res.selected) if res.selected else "")
         s = (f"The data are not explained by the model or any catalogue effect: the best model ({model}) still "
-             f"leaves {fit_text}, far above 1 ({fq['rule']}). Either the data hold gross errors, the sigmas are "
+             f"leaves {fit_text}, far above 1 ({fq.rule}). Either the data hold gross errors, the sigmas are "
              f"far too small, or the cause is not in the catalogue.")
-        if res["selected"]:
+        if res.selected:
             s += (" The effects the search accepted are therefore not a reliable explanation: "
-                  + "; ".join(d["sentence"] for d in res["selected_detail"]) + ".")
-        if res["unreached_rows"]:
-            s += (f" The best model's path does not reach {len(res['unreached_rows'])} of "
-                  f"{res['session']['observations']} rows (e.g. {res['unreached_rows'][0]['text']}).")
+                  + "; ".join(d.sentence for d in res.selected_detail) + ".")
+        if res.unreached_rows:
+            s += (f" The best model's path does not reach {len(res.unreached_rows)} of "
+                  f"{res.session.observations} rows (e.g. {res.unreached_rows[0].text}).")
     elif verdict == "no_discrepancy":
-        chi = res["nominal"]["chi2_per_dof"]
-        s = (f"No significant discrepancy: no effect in the catalogue lowers the BIC by {res['threshold_delta_bic']:g} "
+        chi = res.nominal.chi2_per_dof
+        s = (f"No significant discrepancy: no effect in the catalogue lowers the BIC by {res.threshold_delta_bic:g} "
              f"or more (nominal χ²/n = {chi:.2f}).")
         if chi > 3:
             s += (" The residuals are nevertheless larger than the stated sigmas: either the sigmas are too small, "
                   "or the cause is not in the catalogue.")
     else:
-        parts = [d["sentence"] for d in res["selected_detail"]]
+        parts = [d.sentence for d in res.selected_detail]
         s = "The measured data show " + "; and ".join(parts) + "."
-        for g in res["indistinguishable"]:
-            s += (f" These data cannot tell {' from '.join(g['effects'])} apart (ΔBIC < {INDISTINGUISHABLE_DBIC:g}); "
-                  f"to separate them: {g['separate_by']}.")
-    out = res["outliers"]
+        for g in res.indistinguishable:
+            s += (f" These data cannot tell {' from '.join(g.effects)} apart (ΔBIC < {INDISTINGUISHABLE_DBIC:g}); "
+                  f"to separate them: {g.separate_by}.")
+    out = res.outliers
     if out:
         s += (f" {len(out)} outlying value{'s' if len(out) > 1 else ''} after the best fit (|standardized "
-              f"residual| > {out[0]['limit']:.3g}): " + "; ".join(_outlier_text(o) for o in out[:3])
+              f"residual| > {out[0].limit:.3g}): " + "; ".join(_outlier_text(o) for o in out[:3])
               + ("; …" if len(out) > 3 else "") + ".")
-    if res["excluded_rows"]:
-        s += (f" Excluded {len(res['excluded_rows'])} row{'s' if len(res['excluded_rows']) > 1 else ''} the model "
-              "cannot place: " + "; ".join(u["text"] for u in res["excluded_rows"][:3])
-              + ("; …" if len(res["excluded_rows"]) > 3 else "") + ".")
-    if res["duplicates"]:
-        d = res["duplicates"]
+    if res.excluded_rows:
+        s += (f" Excluded {len(res.excluded_rows)} row{'s' if len(res.excluded_rows) > 1 else ''} the model "
+              "cannot place: " + "; ".join(u.text for u in res.excluded_rows[:3])
+              + ("; …" if len(res.excluded_rows) > 3 else "") + ".")
+    if res.duplicates:
+        d = res.duplicates
         s += (f" Warning: {len(d)} observation row{'s are' if len(d) > 1 else ' is an'} exact duplicate"
-              f"{'s' if len(d) > 1 else ''} of earlier rows (e.g. line {d[0]['line']} = line {d[0]['same_as_line']}):"
+              f"{'s' if len(d) > 1 else ''} of earlier rows (e.g. line {d[0].line} = line {d[0].same_as_line}):"
               " if a measurement was entered twice, n is inflated and the standard errors would be understated.")
     return s
 
 
-def _warnings(res: dict) -> list[str]:
+def _warnings(res: Diagnosis) -> list[str]:
     w = []
-    if res["verdict"] == "no_candidate":
+    if res.verdict == "no_candidate":
         w.append("no candidate effect could be tried: " + ("; ".join(f"{k} ({v})" for k, v in
-                                                                  res["not_applicable"].items()) or "none asked for"))
-    if res["verdict"] == "not_explained":
-        fq = res["fit_quality"]
-        w.append(f"the data are not explained by the model or any catalogue effect (χ²/dof = {fq['chi2_per_dof']:.4g},"
-                 f" {p_text(fq['p_value'])})")
-    for u in res["excluded_rows"]:
-        w.append("excluded " + u["text"])
-    if res["duplicates"]:
-        d = res["duplicates"]
+                                                                  res.not_applicable.items()) or "none asked for"))
+    if res.verdict == "not_explained":
+        fq = res.fit_quality
+        w.append(f"the data are not explained by the model or any catalogue effect (χ²/dof = {fq.chi2_per_dof:.4g},"
+                 f" {p_text(fq.p_value)})")
+    for u in res.excluded_rows:
+        w.append("excluded " + u.text)
+    if res.duplicates:
+        d = res.duplicates
         w.append(f"{len(d)} observation rows repeat earlier rows exactly (" + ", ".join(
-            f"line {x['line']} = line {x['same_as_line']}" for x in d[:5]) + (", …" if len(d) > 5 else "")
+            f"line {x.line} = line {x.same_as_line}" for x in d[:5]) + (", …" if len(d) > 5 else "")
             + "): the standard errors would be understated if they are the same measurements")
-    if res["outliers"]:
-        w.append(f"{len(res['outliers'])} outlying values: " + "; ".join(_outlier_text(o) for o in res["outliers"][:5]))
-    st = res["numerics"]
-    if st.get("refined_from_s"):
-        w.append(f"the automatic integration step {st['refined_from_s']:g} s was too coarse for these data "
-                 f"(halving it moved the model by more than {st['tolerance_sigma']:g} sigma); used "
-                 f"{st['integration_step_s']:g} s"
-                 + (f" (still {st['half_step_change_sigma']:.2g} sigma: the numerics limit these data)"
-                    if st["half_step_change_sigma"] > st["tolerance_sigma"] else ""))
+    if res.outliers:
+        w.append(f"{len(res.outliers)} outlying values: " + "; ".join(_outlier_text(o) for o in res.outliers[:5]))
+    st = res.numerics
+    if st.refined_from_s:
+        w.append(f"the automatic integration step {st.refined_from_s:g} s was too coarse for these data "
+                 f"(halving it moved the model by more than {st.tolerance_sigma:g} sigma); used "
+                 f"{st.integration_step_s:g} s"
+                 + (f" (still {st.half_step_change_sigma:.2g} sigma: the numerics limit these data)"
+                    if st.half_step_change_sigma > st.tolerance_sigma else ""))
     return w
 
 
-def to_json(result: dict) -> dict:
-    return {k: v for k, v in result.items() if not k.startswith("_")}
+def to_json(result: Diagnosis | dict) -> dict:
+    """The documented JSON of a diagnosis (a dict already in that form is returned as it is)."""
+    return result.to_json() if isinstance(result, Diagnosis) else dict(result)
 
 
 # ------------------------------------------------------------------------------------------------

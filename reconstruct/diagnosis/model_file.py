@@ -79,30 +79,29 @@ def _val(v) -> str:
     return _q(v) if isinstance(v, str) else repr(float(v))
 
 
-def dumps(result: dict, ctx=None) -> str:
-    """TOML text of the extended model from a diagnosis result (``diagnose(...)`` output)."""
+def dumps(result, ctx=None) -> str:
+    """TOML text of the extended model from a diagnosis (the ``Diagnosis`` that ``diagnose(...)`` returns)."""
     lines = ["# Extended model written by `reconstruct diagnose`; use it with --model-file.",
              "[model_extension]", "format = 1",
-             f"session = {_q(result.get('session', {}).get('source') or '')}",
-             f"conclusion = {_q(result.get('conclusion', ''))}", ""]
-    ev = result.get("_evaluator")
-    ctx = ctx or (ev.ctx if ev is not None else None)
-    for d in result.get("selected_detail", []):
-        name = d["effect"]
+             f"session = {_q(result.session.source or '')}",
+             f"conclusion = {_q(result.conclusion)}", ""]
+    ctx = ctx or result.evaluator.ctx
+    for d in result.selected_detail:
+        name = d.effect
         lines.append("[[effects]]")
         lines.append(f"name = {_q(name)}")
-        lines.append(f"sentence = {_q(d.get('sentence', ''))}")
+        lines.append(f"sentence = {_q(d.sentence)}")
         eff = CATALOGUE[name]
         if eff.discrete:
-            p = d["parameters"]
+            p = d.parameters
             lines.append(f"option = {_q(p['option'])}")
             lines.append(f"target = {_q(p['target'])}")
             lines.append(f"factor = {float(p['factor'])!r}")
         else:
-            units = d.get("units", {})
-            par = ", ".join(f"{k} = {_val(_fmt(v, units.get(k, '')))}" for k, v in d["parameters"].items())
+            units = d.units
+            par = ", ".join(f"{k} = {_val(_fmt(v, units.get(k, '')))}" for k, v in d.parameters.items())
             lines.append(f"parameters = {{ {par} }}")
-            se = d.get("standard_errors") or {}
+            se = d.standard_errors or {}
             ses = ", ".join(f"{k} = {_val(_fmt(v, units.get(k, '')))}" for k, v in se.items() if v is not None)
             if ses:
                 lines.append(f"standard_errors = {{ {ses} }}")
@@ -114,7 +113,7 @@ def dumps(result: dict, ctx=None) -> str:
     return "\n".join(lines)
 
 
-def write_model_file(path, result: dict) -> None:
+def write_model_file(path, result) -> None:
     atomic_write_text(path, dumps(result))
 
 

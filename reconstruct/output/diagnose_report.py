@@ -42,12 +42,11 @@ def ascii_plot(xs, series: dict, *, width: int = 64, height: int = 14, xlabel: s
     return "\n".join(lines)
 
 
-def residual_plots(result: dict) -> list[tuple[str, str]]:
-    """(title, plot) per observed quantity: residual (observed - model) against range or time, nominal and extended."""
-    ev = result.get("_evaluator")
-    if ev is None or "_pred" not in result:
-        return []
-    P0, P1 = result["_pred"]
+def residual_plots(result) -> list[tuple[str, str]]:
+    """(title, plot) per observed quantity of a Diagnosis: residual (observed - model) against range or time,
+    nominal and extended."""
+    ev = result.evaluator
+    P0, P1 = result.predictions
     obs = ev.obs
     r, q = obs.residual_index()
     out = []
@@ -64,7 +63,7 @@ def residual_plots(result: dict) -> list[tuple[str, str]]:
         e0 = obs.values[rows, j] - P0[rows, j]
         e1 = obs.values[rows, j] - P1[rows, j]
         series = {"nominal": ("x", e0)}
-        if result.get("selected"):
+        if result.selected:
             series["extended"] = ("o", e1)
         out.append((f"{COLUMN_OF[name]} residual (observed − model, {UNIT_OF[name]})",
                     ascii_plot(x, series, xlabel=xlabel, ylabel=f"{COLUMN_OF[name]} residual ({UNIT_OF[name]})")))
@@ -123,7 +122,9 @@ def _self_judgement(result: dict) -> list[str]:
     return L
 
 
-def markdown(result: dict) -> str:
+def markdown(diagnosis) -> str:
+    """The report of a Diagnosis (reconstruct.diagnosis.diagnose)."""
+    result = diagnosis.to_json()
     s = result["session"]
     nom = result["nominal"]
     L = [f"# Diagnosis: {s['title']}", "",
@@ -185,7 +186,7 @@ def markdown(result: dict) -> str:
         elif "note" in blk:
             L.append(f"| {label} | {blk['note']} | | |")
     L.append("")
-    plots = residual_plots(result)
+    plots = residual_plots(diagnosis)
     if plots:
         L += ["## Residuals", "", "`x` nominal model, `o` extended model.", ""]
         for title, p in plots:

@@ -22,10 +22,11 @@ from reconstruct.inputs.observations import COLUMN_OF, QUANTITIES
 from reconstruct.output.recording import recording_for
 
 
-def write_diagnosis(path, result: dict, report_text: str | None = None, *, atomic: bool = True) -> None:
+def write_diagnosis(path, result, report_text: str | None = None, *, atomic: bool = True) -> None:
+    """``result``: a Diagnosis (reconstruct.diagnosis.diagnose)."""
     with recording_for(path, atomic) as (rr, rec):
-        ev = result["_evaluator"]
-        P0, P1 = result["_pred"]
+        ev = result.evaluator
+        P0, P1 = result.predictions
         obs = ev.obs
         r, q = obs.residual_index()
         for j, name in enumerate(QUANTITIES):
@@ -49,11 +50,11 @@ def write_diagnosis(path, result: dict, report_text: str | None = None, *, atomi
                 if np.isfinite(P0[i, j]):
                     rec.log(f"diagnose/model/{col}/nominal/shot_{shot}", rr.Scalars(float(P0[i, j])))
                     rec.log(f"diagnose/residuals/{col}/nominal/shot_{shot}", rr.Scalars(o - float(P0[i, j])))
-                if result.get("selected") and np.isfinite(P1[i, j]):
+                if result.selected and np.isfinite(P1[i, j]):
                     rec.log(f"diagnose/model/{col}/extended/shot_{shot}", rr.Scalars(float(P1[i, j])))
                     rec.log(f"diagnose/residuals/{col}/extended/shot_{shot}", rr.Scalars(o - float(P1[i, j])))
         if report_text:
             rec.log("report", rr.TextDocument(report_text, media_type=rr.MediaType.MARKDOWN), static=True)
-        rec.log("conclusion", rr.TextDocument(result.get("conclusion", "")), static=True)
-        if result.get("provenance"):
-            rec.log("provenance", rr.TextDocument(json.dumps(result["provenance"], indent=2)), static=True)
+        rec.log("conclusion", rr.TextDocument(result.conclusion), static=True)
+        if result.provenance:
+            rec.log("provenance", rr.TextDocument(json.dumps(result.provenance, indent=2)), static=True)
