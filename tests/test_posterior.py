@@ -9,13 +9,13 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from test_inverse import PISTOL, RIFLE, independent_shooters, make_doc, q, rod_item  # noqa: E402
+from test_inverse import PISTOL, RIFLE, independent_shooters, make_doc, rod_item  # noqa: E402
 
 from reconstruct.errors import InputError  # noqa: E402
 from reconstruct.inputs.scene import case_from_dict, direction_from_angles  # noqa: E402
 from reconstruct.inverse import in_region, solve  # noqa: E402
 from reconstruct.inverse.regions import hpd_regions, in_part  # noqa: E402
-from reconstruct.inverse.weights import effective_size, psis  # noqa: E402
+from reconstruct.inverse.weights import psis  # noqa: E402
 from reconstruct.projectiles import bullets  # noqa: E402
 
 

@@ -45,7 +45,8 @@ import numpy as np
 from reconstruct.constants import G0
 from reconstruct import limits
 from reconstruct.errors import InputError
-from reconstruct.inputs.shot import Launch, _check_keys, parse_atmosphere, parse_launch, parse_projectile, parse_wind, read_toml
+from reconstruct.inputs.shot import Launch, check_keys, parse_atmosphere, parse_launch, parse_projectile, parse_wind, read_toml
+from reconstruct.physics.motor import Motor, motor_from_table
 from reconstruct.units import to_si
 from reconstruct.physics.wind import ConstantWind, Wind
 from reconstruct.inputs.shot import referenced_files
@@ -91,19 +92,6 @@ class SigmaDefaults:
         if q == "v":
             return self.velocity + self.velocity_fraction * np.abs(value)
         return self.position + self.position_per_range * np.abs(distance)
-
-
-@dataclass
-class Motor:
-    """A rocket motor for the point-mass rocket proxy (seed 000): constant thrust along the air-relative
-    velocity for ``burn_time``, propellant burnt at a constant rate; ``boost_lift_coefficient`` is the mean
-    lift coefficient over the boost that the proxy applies normal to the path (the point mass has no angle
-    of attack of its own)."""
-
-    thrust: float            # N
-    burn_time: float         # s
-    propellant_mass: float   # kg
-    boost_lift_coefficient: float = 0.0
 
 
 @dataclass
@@ -334,28 +322,8 @@ def read_observations_csv(path, shot_ids: list[str], sigma: SigmaDefaults | None
     return obs
 
 
-def _parse_motor(t, source) -> Motor:
-    _check_keys(t, {"thrust", "burn_time", "propellant_mass", "boost_lift_coefficient"}, "motor", source)
-    for k in ("thrust", "burn_time", "propellant_mass"):
-        if k not in t:
-            raise InputError(source, f"motor.{k}", {"thrust": "a mean thrust such as '17600 N'",
-                                                     "burn_time": "a burning time such as '2.3 s'",
-                                                     "propellant_mass": "a mass such as '20.5 kg'"}[k], None)
-    thrust = to_si(t["thrust"], "force", field="motor.thrust", source=source)
-    tb = to_si(t["burn_time"], "time", field="motor.burn_time", source=source)
-    mp = to_si(t["propellant_mass"], "mass", field="motor.propellant_mass", source=source)
-    if not (thrust > 0 and tb > 0 and mp > 0):
-        raise InputError(source, "motor", "positive thrust, burn_time and propellant_mass", t)
-    for kind, v, k in (("thrust", thrust, "thrust"), ("burn_time", tb, "burn_time"), ("mass", mp, "propellant_mass")):
-        limits.check(kind, v, source=source, field=f"motor.{k}", typed=t[k])
-    cl = t.get("boost_lift_coefficient", 0.0)
-    if isinstance(cl, bool) or not isinstance(cl, (int, float)):
-        raise InputError(source, "motor.boost_lift_coefficient", "a bare number", cl)
-    return Motor(thrust, tb, mp, float(cl))
-
-
 def _parse_sigma(t, source) -> SigmaDefaults:
-    _check_keys(t, {"t", "position", "position_per_range", "velocity", "velocity_fraction", "shot_velocity",
+    check_keys(t, {"t", "position", "position_per_range", "velocity", "velocity_fraction", "shot_velocity",
                     "shot_angle", "shot_thrust"}, "sigma", source)
     s = SigmaDefaults()
     if "t" in t:
@@ -423,18 +391,18 @@ def check_session_numerics(sess: Session, doc: dict) -> None:
 
 def _session_from_dict(doc: dict, source: str | None = None, base_dir: Path | None = None, *,
                        rows: list[dict] | None = None) -> Session:
-    _check_keys(doc, SESSION_KEYS, "(top level)", source)
+    check_keys(doc, SESSION_KEYS, "(top level)", source)
     proj = parse_projectile(doc, source, base_dir)
     if "launch" not in doc:
         raise InputError(source, "launch", "a [launch] table with muzzle_velocity", None)
     launch = parse_launch(doc["launch"], source, need_qe=False)
     atmos = parse_atmosphere(doc.get("atmosphere"), source, base_dir)
     wind = parse_wind(doc.get("wind", {}), source)
-    motor = _parse_motor(doc["motor"], source) if "motor" in doc else None
+    motor = motor_from_table(doc["motor"], source, point_mass_proxy=True) if "motor" in doc else None
     sigma = _parse_sigma(doc["sigma"], source) if "sigma" in doc else SigmaDefaults()
     dt, gravity = None, G0
     if "model" in doc:
-        _check_keys(doc["model"], {"dt", "gravity"}, "model", source)
+        check_keys(doc["model"], {"dt", "gravity"}, "model", source)
         if "dt" in doc["model"]:
             dt = to_si(doc["model"]["dt"], "time", field="model.dt", source=source)
             if not dt > 0:
@@ -449,7 +417,7 @@ def _session_from_dict(doc: dict, source: str | None = None, base_dir: Path | No
     shots, seen = [], set()
     for j, s in enumerate(shots_doc):
         f = f"shots[{j}]"
-        _check_keys(s, {"id", "quadrant_elevation", "muzzle_velocity", "azimuth", "note"}, f, source)
+        check_keys(s, {"id", "quadrant_elevation", "muzzle_velocity", "azimuth", "note"}, f, source)
         if "id" not in s or isinstance(s["id"], bool) or not isinstance(s["id"], (str, int)):
             raise InputError(source, f + ".id", "a shot id (text or integer)", s.get("id"))
         sid = str(s["id"]).strip()
@@ -493,13 +461,12 @@ def _session_from_dict(doc: dict, source: str | None = None, base_dir: Path | No
                              f"shots[{j}])", "no rows for it")
     cands = None
     if "candidate_effects" in doc:
-        from reconstruct.diagnosis.effects import CATALOGUE  # deferred: reconstruct.diagnosis.effects imports this module
-        cands = doc["candidate_effects"]
+        cands = doc["candidate_effects"]   # the names are checked against the catalogue by diagnosis/diagnose.py
         if not isinstance(cands, list) or not cands:
             raise InputError(source, "candidate_effects", "a list of effect names", cands)
         for j, c in enumerate(cands):
-            if c not in CATALOGUE:
-                raise InputError(source, f"candidate_effects[{j}]", "one of " + ", ".join(CATALOGUE), c)
+            if not isinstance(c, str):
+                raise InputError(source, f"candidate_effects[{j}]", "an effect name (text)", c)
     title = str(doc.get("title", Path(source).stem if source else "session"))
     desc = str(doc.get("description", doc.get("story", "")))
     return Session(title, proj, atmos, wind, launch, shots, obs, motor, desc, source, inputs, dt, gravity, sigma,

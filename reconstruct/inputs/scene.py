@@ -33,7 +33,7 @@ from reconstruct import limits
 from reconstruct.errors import InputError
 from reconstruct.inputs.grid import Grid, read_grid_csv
 from reconstruct.inputs.prior import Prior, parse_prior
-from reconstruct.inputs.shot import _check_keys, parse_atmosphere, parse_projectile, read_toml
+from reconstruct.inputs.shot import check_keys, parse_atmosphere, parse_projectile, read_toml
 from reconstruct.units import to_si
 from reconstruct.projectiles import bullets as bdb
 from reconstruct.inputs.shot import referenced_files
@@ -277,7 +277,11 @@ class Constraints:
 
 
 @dataclass
-class Wind:
+class WindPrior:
+    """The wind a case states, with its uncertainty: what the inverse solver samples (ENU, meteorological). Not a
+    wind field (reconstruct.physics.wind: a velocity at each position of the shot frame, which the solvers fly
+    through): each sample of this prior becomes one constant wind offset of one candidate path."""
+
     speed: float = 0.0            # m/s
     from_azimuth: float = 0.0     # rad, the direction it blows FROM (meteorological)
     speed_sigma: float = 0.0
@@ -313,7 +317,7 @@ class Case:
     evidence: list[Evidence]
     constraints: Constraints
     atmosphere: object
-    wind: Wind
+    wind: WindPrior
     latitude: float | None = None
     solver: SolverSettings = field(default_factory=SolverSettings)
     source: str | None = None
@@ -385,7 +389,7 @@ def _angle_in(t, key, prefix, source, lo, hi, what, required=True):
 def parse_evidence(t: dict, index: int, source) -> Evidence:
     prefix = f"evidence[{index}]"
     allowed = COMMON_EVIDENCE_KEYS | DIRECT_KEYS | ELLIPSE_KEYS
-    _check_keys(t, allowed, prefix, source)
+    check_keys(t, allowed, prefix, source)
     if "id" not in t or not isinstance(t["id"], str) or not t["id"].strip():
         raise InputError(source, f"{prefix}.id", "a name for this item, e.g. id = \"E1\"", t.get("id"))
     if "position" not in t:
@@ -490,7 +494,7 @@ def parse_constraints(t: dict | None, source, base_dir: Path | None = None) -> C
     prefix = "constraints"
     if t is None:
         raise InputError(source, "constraints", "a [constraints] table with ground_height and muzzle_height", None)
-    _check_keys(t, CONSTRAINT_KEYS, prefix, source)
+    check_keys(t, CONSTRAINT_KEYS, prefix, source)
     c = Constraints()
     if "terrain" in t:
         tv = t["terrain"]
@@ -541,11 +545,11 @@ def parse_constraints(t: dict | None, source, base_dir: Path | None = None) -> C
     return c
 
 
-def parse_wind(t: dict | None, source) -> Wind:
+def parse_wind_prior(t: dict | None, source) -> WindPrior:
     if not t:
-        return Wind()
-    _check_keys(t, WIND_KEYS, "wind", source)
-    w = Wind()
+        return WindPrior()
+    check_keys(t, WIND_KEYS, "wind", source)
+    w = WindPrior()
     w.speed = _q(t, "speed", "velocity", "wind", source, required=True, nonneg=True)
     limits.check("wind", w.speed, source=source, field="wind.speed", typed=t["speed"])
     if w.speed > 0 and "from" not in t:
@@ -562,7 +566,7 @@ def parse_solver(t: dict | None, source) -> SolverSettings:
     s = SolverSettings()
     if not t:
         return s
-    _check_keys(t, SOLVER_KEYS, "solver", source)
+    check_keys(t, SOLVER_KEYS, "solver", source)
     if "samples" in t:
         if isinstance(t["samples"], bool) or not isinstance(t["samples"], int):
             raise InputError(source, "solver.samples", "an integer between 100 and 10 000 000", t["samples"])
@@ -605,11 +609,11 @@ def check_case_numerics(case: Case, doc: dict) -> None:
 
 
 def _case_from_dict(doc: dict, source: str | None = None, base_dir: Path | None = None) -> Case:
-    _check_keys(doc, CASE_KEYS, "(top level)", source)
+    check_keys(doc, CASE_KEYS, "(top level)", source)
     ct = doc.get("case")
     if ct is None:
         raise InputError(source, "case", "a [case] table with id and title", None)
-    _check_keys(ct, CASE_TABLE_KEYS, "case", source)
+    check_keys(ct, CASE_TABLE_KEYS, "case", source)
     for k in ("id", "title"):
         if not isinstance(ct.get(k), str) or not ct[k].strip():
             raise InputError(source, f"case.{k}", "a non-empty string", ct.get(k))
@@ -624,7 +628,7 @@ def _case_from_dict(doc: dict, source: str | None = None, base_dir: Path | None 
     lt = doc.get("launch")
     if lt is None:
         raise InputError(source, "launch", "a [launch] table with muzzle_velocity and muzzle_velocity_sigma", None)
-    _check_keys(lt, LAUNCH_KEYS, "launch", source)
+    check_keys(lt, LAUNCH_KEYS, "launch", source)
     mv = _q(lt, "muzzle_velocity", "velocity", "launch", source, required=True, positive=True)
     limits.check("muzzle_velocity", mv, source=source, field="launch.muzzle_velocity", typed=lt["muzzle_velocity"])
     if "muzzle_velocity_sigma" not in lt:
@@ -668,9 +672,9 @@ def _case_from_dict(doc: dict, source: str | None = None, base_dir: Path | None 
                              f"(they are {sep:.3f} m apart, comparable to their uncertainty)", None)
     constraints = parse_constraints(doc.get("constraints"), source, base_dir)
     atmos = parse_atmosphere(doc.get("atmosphere"), source, base_dir)
-    wind = parse_wind(doc.get("wind"), source)
+    wind = parse_wind_prior(doc.get("wind"), source)
     solver = parse_solver(doc.get("solver"), source)
-    prior = parse_prior(doc.get("prior"), source, base_dir, _check_keys)
+    prior = parse_prior(doc.get("prior"), source, base_dir, check_keys)
     bullet_id = doc["bullet"] if isinstance(doc.get("bullet"), str) else getattr(proj, "id", None)
     if bullet_list:
         bullet_id = bullet_list[0][0]
@@ -723,7 +727,7 @@ def load_case(path) -> Case:
     for b in (bid if isinstance(bid, list) else [bid]):
         if isinstance(b, str):
             try:
-                case.inputs.append(str(bullets._db_files()[bullets.resolve_id(b)]))
+                case.inputs.append(str(bullets.entry_path(b)))
             except KeyError:
                 pass
     if case.constraints.terrain is not None:

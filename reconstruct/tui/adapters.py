@@ -38,6 +38,10 @@ from reconstruct.output.recording_case import write_case_recording
 from reconstruct.inputs.observations import load_session as ls
 from reconstruct.diagnosis.model_file import dumps
 from reconstruct.output.recording_diagnose import write_diagnosis
+from reconstruct.output.diagnose_report import markdown as diagnose_markdown
+from reconstruct.output.recording import write_trajectories
+from reconstruct.flight.simulate import simulate
+from reconstruct.diagnosis import diagnose as dg
 from reconstruct.inputs.scene import load_case
 from reconstruct.inputs.shot import load_shot
 
@@ -92,7 +96,7 @@ def case_inputs(doc: dict, source, base_dir: Path | None = None) -> list[str]:
     for b in (bid if isinstance(bid, list) else [bid]):
         if isinstance(b, str):
             try:
-                out.append(str(bullets._db_files()[bullets.resolve_id(b)]))
+                out.append(str(bullets.entry_path(b)))
             except KeyError:
                 pass
     if case.constraints.terrain is not None:
@@ -397,7 +401,6 @@ def solvers() -> tuple[str, ...]:
 
 def simulate_doc(doc: dict, solver: str | None = None, source: str = "TUI simulate form"):
     """Build a Shot from a SHOT document (as the CLI does) and simulate it; returns (shot, trajectory)."""
-    from reconstruct.flight.simulate import simulate  # deferred: looked up at call time (tests patch it at its home)
     d = copy.deepcopy(doc)
     if solver:
         d.setdefault("model", {})["solver"] = solver
@@ -410,7 +413,6 @@ def simulate_doc(doc: dict, solver: str | None = None, source: str = "TUI simula
 
 
 def write_trajectories_rrd(path, trajectories: dict, provenance: dict | None = None):
-    from reconstruct.output.recording import write_trajectories  # deferred: looked up at call time (tests patch it at its home)
     write_trajectories(path, trajectories, provenance=provenance)
 
 
@@ -443,8 +445,9 @@ class Cancelled(Exception):
 
 
 @dataclass
-class SolveResult:
-    """What the Solve screen shows, whichever solver produced it."""
+class SolveOutcome:
+    """What the Solve screen shows, whichever solver produced it (the library's own result, e.g. a
+    reconstruct.inverse.SolveResult, is kept in ``raw``)."""
     rows: list[tuple[str, str, str, str]]        # (quantity, estimate, region low, region high)
     level: float | None                          # credible level of the region
     samples_enu: np.ndarray                      # (n, 3) shooter positions (weighted), may be empty
@@ -464,7 +467,7 @@ class SolveResult:
 
 
 def solve_case(doc: dict, *, samples: int, seed: int | None, progress: Callable[[float, str], None] | None = None,
-               source: str | None = None, base_dir: Path | None = None, edited: bool = False) -> SolveResult:
+               source: str | None = None, base_dir: Path | None = None, edited: bool = False) -> SolveOutcome:
     """Run the inverse solver on a case document. ``progress(fraction, stage)`` may raise Cancelled to stop."""
     case = parse_case(doc, source, base_dir)
     saved = bool(source and Path(source).is_file() and not edited and _plain(doc) == read_doc(source))
@@ -481,7 +484,7 @@ _STAGES = {"sampling the evidence": (0.0, 0.02), "predictor table": (0.02, 0.25)
            "predictor table (fine)": (0.3, 0.45), "backward paths": (0.45, 0.95), "straight-line estimate": (0.95, 1.0)}
 
 
-def _solve_with_inverse(inv, case, samples, seed, progress) -> SolveResult:
+def _solve_with_inverse(inv, case, samples, seed, progress) -> SolveOutcome:
     done = [0.0]
 
     def prog(stage, frac):
@@ -498,7 +501,7 @@ def _solve_with_inverse(inv, case, samples, seed, progress) -> SolveResult:
     return _from_inverse_result(inv, case, res)
 
 
-def _from_inverse_result(inv, case, res) -> SolveResult:
+def _from_inverse_result(inv, case, res) -> SolveOutcome:
     js = res.summary
     sol = res.solutions
     ev = np.array([e.position for e in case.evidence])
@@ -512,8 +515,8 @@ def _from_inverse_result(inv, case, res) -> SolveResult:
         rows += [("reason", r, "", "") for r in res.reasons]
         if st is not None:
             rows.append(("straight line E,N,U (m)", ", ".join(_fmt(x) for x in st), "", ""))
-        return SolveResult(rows, None, np.empty((0, 3)), np.empty(0), None, st, [], ev, ids,
-                           solver="reconstruct.inverse", notes=notes, raw=res, case=case, json=js)
+        return SolveOutcome(rows, None, np.empty((0, 3)), np.empty(0), None, st, [], ev, ids,
+                            solver="reconstruct.inverse", notes=notes, raw=res, case=case, json=js)
     sh = js["shooter"]
     iv = sh["intervals"]
     reg = sh["region"]
@@ -552,7 +555,7 @@ def _from_inverse_result(inv, case, res) -> SolveResult:
     ok = w > 0
     samples = np.stack([sol["e_m"][ok], sol["n_m"][ok], sol["u_m"][ok]], 1)
     paths = candidate_paths(inv, res, w)
-    return SolveResult(rows, reg.get("level"), samples, w[ok], pos, st, paths, ev, ids, solver="reconstruct.inverse",
+    return SolveOutcome(rows, reg.get("level"), samples, w[ok], pos, st, paths, ev, ids, solver="reconstruct.inverse",
                        notes=notes, raw=res, case=case, json=js, region_outlines=outlines)
 
 
@@ -578,7 +581,7 @@ def _fmt(v, spec=".1f"):
         return str(v)
 
 
-def case_provenance(result: SolveResult) -> dict:
+def case_provenance(result: SolveOutcome) -> dict:
     """Provenance as `reconstruct solve` writes it (inputs' SHA-256, seed, settings, time)."""
     case = result.case
     raw = result.raw
@@ -601,12 +604,12 @@ def case_provenance(result: SolveResult) -> dict:
 EDITED_DOC = "(the case as edited in the TUI, not saved)"
 
 
-def case_report(result: SolveResult, doc_source: str | None = None) -> str:
+def case_report(result: SolveOutcome, doc_source: str | None = None) -> str:
     """The Markdown report of reconstruct.output.case_report (the same as `reconstruct solve --report`)."""
     return markdown(result.raw, case_provenance(result))
 
 
-def export_case_rrd(result: SolveResult, path, report_text: str | None = None) -> Path:
+def export_case_rrd(result: SolveOutcome, path, report_text: str | None = None) -> Path:
     """The recording of reconstruct.output.recording_case (the same as `reconstruct solve --rrd`)."""
     prov = case_provenance(result)
     text = report_text if report_text is not None else case_report(result)
@@ -645,7 +648,6 @@ def diagnose_session(session, *, effects: list[str] | None = None, accept_all: b
                      progress: Callable[[str], None] | None = None) -> DiagnoseView:
     """reconstruct.diagnosis.diagnose.diagnose on a session, as `reconstruct diagnose` runs it; ``effects`` restricts the
     candidates, ``accept_all`` accepts the best of them whatever its evidence (the user chose it)."""
-    from reconstruct.diagnosis import diagnose as dg  # deferred: looked up at call time (tests patch it at its home)
     kw = {}
     if accept_all:
         kw.update(threshold=-1e300, max_effects=max(1, len(effects or [])))
@@ -690,8 +692,7 @@ def candidate_rows(result: dict) -> list[tuple]:
 
 def diagnose_report(view: DiagnoseView) -> str:
     """The Markdown report of reconstruct.output.diagnose_report (as `reconstruct diagnose --report`)."""
-    from reconstruct.output.diagnose_report import markdown  # deferred: name markdown imported differently elsewhere
-    return markdown(view.raw)
+    return diagnose_markdown(view.raw)
 
 
 def diagnose_model_file(view: DiagnoseView) -> str:
