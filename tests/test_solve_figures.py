@@ -129,7 +129,7 @@ def test_polygons_drawn_when_present_else_ellipses_labelled_summary(tower, tower
     res = copy.copy(tower)
     res.summary = copy.deepcopy(tower.summary)
     sh = res.summary["shooter"]
-    c = np.asarray(sh["region"]["parts"][0]["center_m"])
+    c = np.asarray(sh["region"]["parts"][0]["polygon_m"]).mean(axis=0)
     square = (c + np.array([[-3, -2], [3, -2], [3, 2], [-3, 2]])).tolist()
     for key in ("region", "region_50"):
         for part in sh[key]["parts"]:
@@ -140,7 +140,13 @@ def test_polygons_drawn_when_present_else_ellipses_labelled_summary(tower, tower
     assert not any(t.startswith("95 % region,") for t in labels)
     drawn = [p.get_xy()[:4] for p in fig.axes[0].patches if isinstance(p, Polygon) and p.get_label() == "95 % region"]
     assert drawn and np.allclose(drawn[0], square)
-    fig = figures.plan_figure(tower, tower_paths)
+    # a result whose regions are ellipses (the summary kind) is drawn and labelled as such
+    res2 = copy.copy(tower)
+    res2.summary = copy.deepcopy(tower.summary)
+    sh2 = res2.summary["shooter"]
+    sh2["region"]["parts"] = sh2["ellipses"]["95"]["parts"]
+    sh2["region_50"]["parts"] = sh2["ellipses"]["50"]["parts"]
+    fig = figures.plan_figure(res2, tower_paths)
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert "95 % region, ellipse (summary)" in labels
 
