@@ -211,7 +211,9 @@ def solve_scene(truth: Truth, sigma_deg: float, *, samples: int, seed: int, nois
         error_m=float(math.hypot(sh["position_m"][0] - en[0], sh["position_m"][1] - en[1])),
         area95=_area(sh["region"]), area50=_area(sh["region_50"]), headline_range_m=float(sh["range_m"]),
         branches=len(sh.get("branches", [])),
-        main_mass=max((b["mass"] for b in sh.get("branches", [])), default=math.nan))
+        main_mass=max((b["mass"] for b in sh.get("branches", [])), default=math.nan),
+        pareto_k=res.numerics.get("pareto_k"), effective=res.numerics.get("effective_samples"),
+        prior=(sh.get("prior") or {}).get("kind"))
     return out
 
 
@@ -277,6 +279,7 @@ def summarize(recs) -> dict:
     out["median_area50_m2"] = float(np.nanmedian([r["area50"] for r in recs]))
     out["contradictions"] = sum(r["status"] != "ok" for r in recs)
     out["median_seconds"] = float(np.median([r["seconds"] for r in recs]))
+    out["heavy_tail"] = sum(1 for r in recs if (r.get("pareto_k") or -1.0) > 0.7)
     return out
 
 
@@ -317,8 +320,8 @@ def markdown(records: dict, command: str, samples: int, seed: int, elapsed: floa
              "range limits 10–1500 m. Coverage ± binomial standard error; pass bands of the issue: "
              "95 %: 92–98.5 %, 50 %: 42–58 %."), "",
              ("| setting | angle σ | n | 95 % region | 50 % region | 95 % range interval | 50 % range interval | "
-             "median headline error | median area 95 % / 50 % | contradictions |"),
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "median headline error | median area 95 % / 50 % | contradictions | Pareto k̂ > 0.7 |"),
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for (setting, sigma), recs in records.items():
         if not recs:
             continue
@@ -326,7 +329,7 @@ def markdown(records: dict, command: str, samples: int, seed: int, elapsed: floa
         lines.append(f"| {setting} {SETTINGS[setting]} | {sigma:g}° | {len(recs)} | {_cell(s['in95'])} | "
                      f"{_cell(s['in50'])} | {_cell(s['range95'])} | {_cell(s['range50'])} | "
                      f"{s['median_error_m']:.1f} m | {s['median_area95_m2']:.0f} / {s['median_area50_m2']:.0f} m² | "
-                     f"{s['contradictions']} |")
+                     f"{s['contradictions']} | {s['heavy_tail']} |")
     lines += ["", ("Issue 11's table (40 scenes uniform in range 50–600 m, another program): 95 % region 35/40 and "
               "33/40, 50 % region 15/40 and 9/40, 95 % range interval 30/40 and 24/40, median headline error 77 m "
               "and 162 m at σ 0.5° / 2°."), ""]
