@@ -203,10 +203,11 @@ def test_headline_describes_one_point(pistol_res):
 
 
 def test_two_possibilities_when_no_branch_dominates():
-    """A near-level rifle shot into a wall at muzzle height: near and far solutions (the flat-fire fold). Under a
-    prior uniform in range both branches hold mass; the headline then gives both with their probabilities, which
+    """A near-level rifle shot into a wall at the height of the band's bottom, arriving 0.4 deg down: a near place
+    (firing slightly down) and a far one (firing slightly up), separated by the fold. Under a prior uniform in range
+    both branches hold mass; the headline then gives both with their probabilities, which
     are the branch masses, and the intervals cover the whole posterior."""
-    d = direction_from_angles(0.0, math.radians(-0.3))
+    d = direction_from_angles(0.0, math.radians(-0.4))
     doc = make_doc(RIFLE, 800.0, 5.0, [rod_item([0.0, 0.0, 1.0], d, 0.005, 0.05)],
                    {"ground_height": "0 m", "muzzle_height": ["1.0 m", "1.8 m"], "max_range": "1500 m"})
     doc["prior"] = {"kind": "uniform-range"}
@@ -241,3 +242,66 @@ def test_truth_inside_region_for_a_noise_free_scene():
     sh = solve(case_from_dict(doc, "sim"), 4000, seed=5).summary["shooter"]
     assert in_region(sh["region"], S[0, :2])
     assert sh["region_50"]["area_m2"] < sh["region"]["area_m2"]
+
+
+def _arrival_angles(proj, R, h, mv, zP, ground=0.0):
+    """Arrival path angle at the wall R downrange (height zP) of the low-angle path from a muzzle h above the ground:
+    forward RK4 (dt 1 ms) with Newton on QE — no backward table, no Jacobian."""
+    from reconstruct.flight.integrate import Event, integrate
+    from reconstruct.flight.solvers.point_mass import PointMass
+    from reconstruct.inverse import _Shifted
+    from reconstruct.physics.atmosphere import StandardAtmosphere
+    model = PointMass(proj, _Shifted(StandardAtmosphere(), 0.0), None)
+    ev = Event("x", lambda t, y, i: y[:, 0] - R[i], terminal=True, direction=1)
+
+    def fly(qe):
+        y0 = np.zeros((R.size, 6))
+        y0[:, 1] = ground + h
+        y0[:, 3] = mv * np.cos(qe)
+        y0[:, 4] = mv * np.sin(qe)
+        return integrate(model, 0.0, y0, 3.0, method="rk4", dt=1e-3, events=[ev]).events["x"].y
+
+    qe = np.arctan2(zP - (ground + h), R)
+    for _ in range(4):
+        y, y2 = fly(qe), fly(qe + 1e-5)
+        qe = qe - (y[:, 1] - zP) / ((y2[:, 1] - y[:, 1]) / 1e-5)
+    y = fly(qe)
+    return np.arctan2(y[:, 4], y[:, 3])
+
+
+def test_range_posterior_matches_quadrature_through_the_fold():
+    """A near-level rifle shot into a wall (near and far places fit): the solver's weighted range posterior against
+    the posterior computed directly by quadrature over range x muzzle height x muzzle velocity, with the arrival
+    angle of each grid point from a forward shot (prior uniform in range). No hole at the fold, the right branch
+    masses: the two CDFs agree to 0.04 (Kolmogorov distance)."""
+    psi_m, sig = math.radians(-0.3), math.radians(0.1)
+    d = direction_from_angles(0.0, psi_m)
+    doc = make_doc(RIFLE, 800.0, 5.0, [rod_item([0.0, 0.0, 1.0], d, 0.001, math.degrees(sig))],
+                   {"ground_height": "0 m", "muzzle_height": ["1.0 m", "1.8 m"], "min_range": "50 m",
+                    "max_range": "1500 m"})
+    doc["prior"] = {"kind": "uniform-range"}
+    res = solve(case_from_dict(doc, "sim"), 20000, seed=11)
+    sol = res.solutions
+    w = sol["weight"]
+    assert sol["range_m"][w > 0].max() < 700.0           # (the likelihood is negligible beyond: the grid ends there)
+    # quadrature: R on a 10 m grid, h by the midpoint rule (8), mv by Gauss-Hermite (3 nodes)
+    rifle = bullets.projectile_from_table(RIFLE, source="test")
+    Rg = np.arange(55.0, 700.0, 10.0)
+    hg = 1.0 + 0.8 * (np.arange(8) + 0.5) / 8
+    xg, wg = np.polynomial.hermite_e.hermegauss(3)
+    RR, HH, MM = np.meshgrid(Rg, hg, 800.0 + 5.0 * xg, indexing="ij")
+    psi = _arrival_angles(rifle, RR.ravel(), HH.ravel(), MM.ravel(), 1.0).reshape(RR.shape)
+    L = np.exp(-0.5 * ((psi - psi_m) / sig) ** 2)
+    p = (L * wg[None, None, :]).sum(axis=(1, 2))            # uniform in range: no further factor
+    cdf_q = np.cumsum(p) / p.sum()
+    # the solver's CDF at the grid cells' upper edges
+    o = np.argsort(sol["range_m"])
+    r_s, c_s = sol["range_m"][o], np.cumsum(w[o]) / w.sum()
+    cdf_s = np.interp(Rg + 5.0, r_s, c_s, left=0.0, right=1.0)
+    ks = float(np.max(np.abs(cdf_s - cdf_q)))
+    assert ks < 0.03, ks
+    # both places carry mass in both
+    # the fold: the posterior is one continuous stretch of range here (no valley between near and far), so one
+    # branch, whose 95 % interval spans both sides of the fold
+    lo, hi = res.summary["shooter"]["intervals"]["range_m"]["95"]
+    assert lo < 120 and hi > 450

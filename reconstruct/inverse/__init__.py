@@ -79,6 +79,7 @@ MIN_EFFECTIVE = 100          # fewer effective samples than this: the result say
 MIN_EFFECTIVE_HARD = 5       # fewer than this: no region can be stated at all
 MIN_ACCEPTED = 5             # fewer accepted solutions than this (or 1e-3 of the samples): a contradiction
 HALF_DEGREE = math.radians(0.5)  # default spacing of the predictor table in elevation
+MIN_ANGLE_NODES = 5          # path-angle nodes of a predictor table, at least
 CONSISTENCY_P = 1e-3         # items on one path disagreeing with p below this is a contradiction
 
 
@@ -293,7 +294,9 @@ class _Table:
                  dtheta=HALF_DEGREE, n_mv=7, ds=None, n_ds=7):
         th_lo, th_hi = float(theta.min()), float(theta.max())
         pad = 1e-4
-        n_th = int(np.clip(math.ceil((th_hi - th_lo) / dtheta) + 1, 2, 41))
+        # at least MIN_ANGLE_NODES: the local quadratic in path angle must resolve the flat-fire fold, where the
+        # near and far roots merge within a few hundredths of a degree (a straight line between two nodes hides it)
+        n_th = int(np.clip(max(math.ceil((th_hi - th_lo) / dtheta) + 1, MIN_ANGLE_NODES), 2, 41))
         self.th = np.linspace(th_lo - pad, th_hi + pad, n_th)
         mv_lo, mv_hi = float(mv.min()), float(mv.max())
         self.mvs = np.array([mv_lo]) if mv_hi - mv_lo < 1e-9 else np.linspace(mv_lo, mv_hi, n_mv)
@@ -330,35 +333,31 @@ class _Table:
         self.S = np.concatenate([z, s.reshape(shape)], axis=1)
         self.Q = np.concatenate([z, q.reshape(shape)], axis=1)
         self.T = np.concatenate([z, tt.reshape(shape)], axis=1)
-        self._A = np.stack([self.S, self.Q, self.T], axis=-1)
+        # (angle, mv, drag scale, v_imp node, quantity): each sample's gather is one contiguous (K, 3) block
+        self._B = np.ascontiguousarray(np.moveaxis(np.stack([self.S, self.Q, self.T], axis=-1), 1, 3))
         self.n_paths = th.size
         self.n_steps = sol.n_steps
 
     def at(self, theta, mv, ds=None, cols=None):
         """Interpolate S, Q, T (n, K) at the samples' path angles, muzzle velocities and drag scales (only at the
         v_imp nodes ``cols`` (n, c) when given: (n, c) each)."""
-        u = np.clip((theta - self.th[0]) / (self.th[1] - self.th[0]), 0, self.th.size - 1 - 1e-9)
-        i = u.astype(int)
-        f = (u - i)[:, None]
-        A = self._A
-        # local quadratic (Lagrange) through the three nodes nearest each muzzle velocity (and drag scale): Cd(Mach)
-        # makes the dependence on mv far from polynomial over the whole span
+        # local quadratic (Lagrange) through the three nodes nearest each path angle, muzzle velocity and drag scale:
+        # Cd(Mach) makes the dependence on mv far from polynomial over the whole span, and the fold in path angle
+        # needs the curvature
+        jt, wt = _lagrange3(self.th, np.clip(theta, self.th[0], self.th[-1]))
         jm, wm = _lagrange3(self.mvs, mv)
         jd, wd = _lagrange3(self.dss, np.ones(theta.size) if ds is None else ds)
-        lo = hi = 0.0
-        for a in range(jm.shape[1]):
-            for b in range(jd.shape[1]):
-                w = (wm[:, a] * wd[:, b])[:, None, None]
-                if cols is None:
-                    lo = lo + w * A[i, :, jm[:, a], jd[:, b]]
-                    hi = hi + w * A[i + 1, :, jm[:, a], jd[:, b]]
-                else:
-                    ii, ma, db = i[:, None], jm[:, a, None], jd[:, b, None]
-                    lo = lo + w * A[ii, cols, ma, db]
-                    hi = hi + w * A[ii + 1, cols, ma, db]
-        r = lo + f[:, :, None] * (hi - lo)
-        out = [r[:, :, 0], r[:, :, 1], r[:, :, 2]]
-        return out
+        B = self._B
+        r = 0.0
+        for c in range(jt.shape[1]):
+            for a in range(jm.shape[1]):
+                for b in range(jd.shape[1]):
+                    w = (wt[:, c] * wm[:, a] * wd[:, b])[:, None, None]
+                    if cols is None:
+                        r = r + w * B[jt[:, c], jm[:, a], jd[:, b]]
+                    else:
+                        r = r + w * B[jt[:, c, None], jm[:, a, None], jd[:, b, None], cols]
+        return [r[:, :, 0], r[:, :, 1], r[:, :, 2]]
 
 
 def _lagrange3(nodes, x):
@@ -375,12 +374,10 @@ def _lagrange3(nodes, x):
     return idx, w
 
 
-def _cubic_root(lr, F, j, lo_val):
-    """Refine a bracketed root of F (n, K) between nodes j and j+1 with a cubic Hermite in log rho
-    (Catmull-Rom slopes); falls back to the linear root where the cubic is not monotone."""
+def _hermite_slopes(F, j, h):
+    """Catmull-Rom slopes (dF/dlr) at nodes j and j+1 of each row (one-sided at the ends or next to NaN)."""
     n, K = F.shape
     r = np.arange(n)
-    h = lr[1] - lr[0]
     f0, f1 = F[r, j], F[r, j + 1]
     jm = np.maximum(j - 1, 0)
     jp = np.minimum(j + 2, K - 1)
@@ -389,20 +386,26 @@ def _cubic_root(lr, F, j, lo_val):
     m1 = np.where(np.isfinite(fp), (fp - f0) / ((jp - j) * h), (f1 - f0) / h)
     m0 = np.where(np.isfinite(m0), m0, (f1 - f0) / h)
     m1 = np.where(np.isfinite(m1), m1, (f1 - f0) / h)
-    # bisection on the cubic, 40 halvings of [0, 1]
-    a = np.zeros(n)
-    b = np.ones(n)
-    sa = np.sign(f0)
+    return f0, f1, m0, m1
 
-    def cub(t):
-        t2, t3 = t * t, t * t * t
-        return ((2 * t3 - 3 * t2 + 1) * f0 + (t3 - 2 * t2 + t) * h * m0 + (-2 * t3 + 3 * t2) * f1
-                + (t3 - t2) * h * m1)
 
+def _cubic(t, f0, f1, m0, m1, h):
+    t2, t3 = t * t, t * t * t
+    return (2 * t3 - 3 * t2 + 1) * f0 + (t3 - 2 * t2 + t) * h * m0 + (-2 * t3 + 3 * t2) * f1 + (t3 - t2) * h * m1
+
+
+def _cubic_root(lr, F, j, t0=None, t1=None):
+    """Refine a root of F (n, K) bracketed in the cell between nodes j and j+1 (in its part [t0, t1] of the cell,
+    default all of it) by bisection on the cubic Hermite in log rho with Catmull-Rom slopes."""
+    n = F.shape[0]
+    h = lr[1] - lr[0]
+    f0, f1, m0, m1 = _hermite_slopes(F, j, h)
+    a = np.zeros(n) if t0 is None else np.asarray(t0, float).copy()
+    b = np.ones(n) if t1 is None else np.asarray(t1, float).copy()
+    sa = np.sign(_cubic(a, f0, f1, m0, m1, h))
     for _ in range(40):
         mid = 0.5 * (a + b)
-        sm = np.sign(cub(mid))
-        same = sm == sa
+        same = np.sign(_cubic(mid, f0, f1, m0, m1, h)) == sa
         a = np.where(same, mid, a)
         b = np.where(same, b, mid)
     t = 0.5 * (a + b)
@@ -427,20 +430,60 @@ def _root_function(case, S_, table, rows, cols=None):
 
 
 def _roots_on(F, lr, max_roots):
-    """Sign changes of F along the nodes (first = nearest the impact): (row, branch, node j), at most max_roots."""
+    """Roots of F along the nodes (first = nearest the impact), at most max_roots per row: (row, branch, cell j, t0,
+    t1), the root bracketed in [t0, t1] of cell j. Besides sign changes, a cell whose ends have the same sign can hold
+    two roots where the path only just reaches the muzzle height (the flat-fire fold, where near and far solutions
+    merge): found where the cell's cubic Hermite has an extremum inside it on the other side of zero."""
+    K = F.shape[1]
+    h = lr[1] - lr[0]
+    fin = np.isfinite(F[:, :-1]) & np.isfinite(F[:, 1:])
     s0 = np.sign(F[:, :-1])
     s1 = np.sign(F[:, 1:])
-    cross = np.isfinite(F[:, :-1]) & np.isfinite(F[:, 1:]) & (s0 != s1) & (s1 != 0)
+    cross = fin & (s0 != s1) & (s1 != 0)
     cross[:, 0] &= s0[:, 0] != 0
+    # double roots inside a cell: the cubic's stationary points
+    n = F.shape[0]
+    cand = fin & (s0 == s1) & (s0 != 0)
+    rr, jj = np.nonzero(cand)
+    dbl = np.zeros_like(cross)
+    t_ext = np.zeros(F[:, :-1].shape)
+    if rr.size:
+        f0, f1, m0, m1 = _hermite_slopes(F[rr], jj, h)
+        # F(t) = c0 + c1 t + c2 t^2 + c3 t^3 (Hermite basis expanded)
+        c1 = h * m0
+        c2 = -3 * f0 - 2 * h * m0 + 3 * f1 - h * m1
+        c3 = 2 * f0 + h * m0 - 2 * f1 + h * m1
+        disc = c2 * c2 - 3 * c3 * c1
+        ok = disc >= 0
+        sq = np.sqrt(np.where(ok, disc, 0.0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ta = np.where(np.abs(c3) > 1e-300, (-c2 + sq) / (3 * c3), -c1 / (2 * c2))
+            tb = np.where(np.abs(c3) > 1e-300, (-c2 - sq) / (3 * c3), -c1 / (2 * c2))
+        for t in (ta, tb):
+            inside = ok & np.isfinite(t) & (t > 0) & (t < 1)
+            val = _cubic(np.where(inside, t, 0.5), f0, f1, m0, m1, h)
+            hit = inside & (np.sign(val) == -np.sign(f0))
+            dbl[rr[hit], jj[hit]] = True
+            t_ext[rr[hit], jj[hit]] = t[hit]
+    # all roots in order along the nodes: a double cell gives two (its parts before and after the extremum)
+    events = []
+    for j in range(K - 1):
+        c = np.nonzero(cross[:, j])[0]
+        if c.size:
+            events.append((c, j, np.zeros(c.size), np.ones(c.size)))
+        d = np.nonzero(dbl[:, j])[0]
+        if d.size:
+            te = t_ext[d, j]
+            events.append((d, j, np.zeros(d.size), te))
+            events.append((d, j, te, np.ones(d.size)))
+    count = np.zeros(n, int)
     out = []
-    for b in range(max_roots):
-        has = cross.any(axis=1)
-        if not has.any():
-            break
-        j = np.argmax(cross, axis=1)
-        r = np.nonzero(has)[0]
-        out.append((r, np.full(r.size, b), j[r]))
-        cross[r, j[r]] = False
+    for rows, j, t0, t1 in events:
+        keep = count[rows] < max_roots
+        rows, t0, t1 = rows[keep], t0[keep], t1[keep]
+        if rows.size:
+            out.append((rows, count[rows].copy(), np.full(rows.size, j), t0, t1))
+            count[rows] += 1
     return out
 
 
@@ -452,8 +495,8 @@ def _find_roots(case, S_, table, rows_all=None, chunk=20000, max_roots=2):
     for c0 in range(0, rows_all.size, chunk):
         rows = rows_all[c0:c0 + chunk]
         F, E, N, U, T = _root_function(case, S_, table, rows)
-        for r, b, j in _roots_on(F, table.lr, max_roots):
-            lr = _cubic_root(table.lr, F[r], j, None)
+        for r, b, j, t0, t1 in _roots_on(F, table.lr, max_roots):
+            lr = _cubic_root(table.lr, F[r], j, t0, t1)
             fr = (lr - table.lr[j]) / (table.lr[1] - table.lr[0])
             pick = lambda A, r=r, j=j, fr=fr: A[r, j] + fr * (A[r, j + 1] - A[r, j])  # noqa: E731
             res["row"].append(rows[r])
@@ -519,40 +562,25 @@ def _with(a, idx, values):
     return out
 
 
-def _refine_roots(case, S_, atm, rows, branch, lr, tpred, enu, dt, max_range, progress=None):
-    """Per branch, a fine table over the span of that branch's roots; re-find each root there, and the Jacobian
-    dR/dpsi of each root on that table. Returns (paths integrated for the tables, dR/dpsi per root)."""
-    n_paths = 0
-    jac = np.full(rows.size, np.nan)
-    for b in np.unique(branch):
-        m = np.nonzero(branch == b)[0]
-        a, c = float(lr[m].max()), float(lr[m].min())
-        pad = 0.1 * (a - c) + 0.002 + 0.02 * abs(c)
-        lo_, hi_ = min(0.0, a + pad), c - pad
-        if a + pad >= 0:
-            lo_ = 0.0
-        sub = rows[m]
-        table = _Table(case.projectile, atm, S_["pa"][sub], S_["mv"][sub], (lo_, hi_), dt, max_range,
-                       progress=progress, k=40, ds=None if S_.get("ds") is None else S_["ds"][sub])
-        n_paths += table.n_paths
-        F, E, N, U, T = _root_function(case, S_, table, sub)
-        # the fine span of one branch can hold a neighbouring root of some samples (a neighbouring branch, or
-        # terrain steps): keep, per sample, the fine root nearest its coarse one
-        found = _roots_on(F, table.lr, 4 if case.constraints.terrain is not None else 1)
-        best = np.full(sub.size, np.inf)
-        for r, _, j in found:
-            lr_new = _cubic_root(table.lr, F[r], j, None)
-            closer = np.abs(lr_new - lr[m[r]]) < best[r]
-            r, j, lr_new = r[closer], j[closer], lr_new[closer]
-            best[r] = np.abs(lr_new - lr[m[r]])
-            fr = (lr_new - table.lr[j]) / (table.lr[1] - table.lr[0])
-            pick = lambda A, r=r, j=j, fr=fr: A[r, j] + fr * (A[r, j + 1] - A[r, j])  # noqa: E731
-            idx = m[r]
-            lr[idx] = lr_new
-            tpred[idx] = pick(T)
-            enu[idx] = np.stack([pick(E), pick(N), pick(U)], 1)
-        jac[m] = _root_jacobian(case, S_, table, sub, lr[m])
-    return n_paths, jac
+FINE_NODES = 80              # v_imp nodes of the fine predictor table
+
+
+def _refine_roots(case, S_, atm, rows, lr, dt, max_range, max_roots, progress=None):
+    """A fine table over the span of the coarse roots (of the samples ``rows`` that have any); every root of those
+    samples found again on it (not matched to the coarse ones: near the flat-fire fold the coarse table can place
+    both roots of a sample in one place), and the Jacobian dR/dpsi of each. Returns (paths integrated, rows,
+    branch, log rho, predicted t, predicted ENU, dR/dpsi) per root."""
+    a, c = float(lr.max()), float(lr.min())
+    pad = 0.05 * (a - c) + 0.002 + 0.02 * abs(c)
+    lo_, hi_ = (0.0 if a + pad >= 0 else a + pad), c - pad
+    sub = np.unique(rows)
+    table = _Table(case.projectile, atm, S_["pa"][sub], S_["mv"][sub], (lo_, hi_), dt, max_range,
+                   progress=progress, k=FINE_NODES, ds=None if S_.get("ds") is None else S_["ds"][sub])
+    r2, b2, lr2, t2, enu2 = _find_roots(case, S_, table, rows_all=sub, max_roots=max_roots)
+    jac = np.full(r2.size, np.nan)
+    if r2.size:
+        jac = _root_jacobian(case, S_, table, r2, lr2)
+    return table.n_paths, r2, b2, lr2, t2, enu2, jac
 
 
 def _integrate_roots(case, S_, model_args, rows, lr, tpred, dt, progress=None):
@@ -633,16 +661,18 @@ def _bullet_paths(case, S_, rng, dt, atm, reach, rho_lo, prog):
                    dtheta=math.radians(1.0), n_mv=3, ds=S_["ds"], n_ds=3)
     # 2. roots, dropped early where the predicted muzzle is clearly outside the region limits, then refined
     prog("finding impact speeds", 0.0)
-    rows, branch, lr, tpred, enu = _find_roots(case, S_, table,
-                                               max_roots=6 if case.constraints.terrain is not None else 2)
+    max_roots = 6 if case.constraints.terrain is not None else 2
+    rows, branch, lr, tpred, enu = _find_roots(case, S_, table, max_roots=max_roots)
     n_coarse = rows.size
     keep = _plausible(cons, enu, S_["P"][rows])
     rows, branch, lr, tpred, enu = rows[keep], branch[keep], lr[keep], tpred[keep], enu[keep]
     fine_paths = 0
     jac = np.full(rows.size, np.nan)
     if rows.size:
-        fine_paths, jac = _refine_roots(case, S_, atm, rows, branch, lr, tpred, enu, dt, reach,
-                                        progress=lambda f: prog("predictor table (fine)", f))
+        fine_paths, rows, branch, lr, tpred, enu, jac = _refine_roots(
+            case, S_, atm, rows, lr, dt, reach, max_roots, progress=lambda f: prog("predictor table (fine)", f))
+        keep = _plausible(cons, enu, S_["P"][rows])
+        rows, branch, lr, tpred, enu, jac = rows[keep], branch[keep], lr[keep], tpred[keep], enu[keep], jac[keep]
     model_args = {"pos": (case.projectile, atm, None), "kw": {"latitude": case.latitude,
                                                              "azimuth": float(np.median(S_["az"]))}}
     numerics = {"method": "rk4", "samples": n, "table_paths": table.n_paths + fine_paths, "roots_found": n_coarse,
