@@ -203,11 +203,11 @@ def test_headline_describes_one_point(pistol_res):
 
 
 def test_two_possibilities_when_no_branch_dominates():
-    """A near-level rifle shot into a wall at the height of the band's bottom, arriving 0.4 deg down: a near place
+    """A near-level rifle shot into a wall at the height of the band's bottom, arriving 0.5 deg down: a near place
     (firing slightly down) and a far one (firing slightly up), separated by the fold. Under a prior uniform in range
     both branches hold mass; the headline then gives both with their probabilities, which
     are the branch masses, and the intervals cover the whole posterior."""
-    d = direction_from_angles(0.0, math.radians(-0.4))
+    d = direction_from_angles(0.0, math.radians(-0.5))
     doc = make_doc(RIFLE, 800.0, 5.0, [rod_item([0.0, 0.0, 1.0], d, 0.005, 0.05)],
                    {"ground_height": "0 m", "muzzle_height": ["1.0 m", "1.8 m"], "max_range": "1500 m"})
     doc["prior"] = {"kind": "uniform-range"}

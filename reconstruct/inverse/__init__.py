@@ -444,6 +444,12 @@ def _roots_on(F, lr, max_roots):
     # double roots inside a cell: the cubic's stationary points
     n = F.shape[0]
     cand = fin & (s0 == s1) & (s0 != 0)
+    # only where the Catmull-Rom slopes at the two ends differ in sign (F turns inside the cell)
+    Fp = np.concatenate([F[:, :1], F, F[:, -1:]], axis=1)
+    d0 = Fp[:, 2:-1] - Fp[:, :-3]          # ~ slope at node j
+    d1 = Fp[:, 3:] - Fp[:, 1:-2]           # ~ slope at node j + 1
+    with np.errstate(invalid="ignore"):
+        cand &= (d0 * d1) < 0
     rr, jj = np.nonzero(cand)
     dbl = np.zeros_like(cross)
     t_ext = np.zeros(F[:, :-1].shape)
@@ -553,7 +559,7 @@ def _root_jacobian(case, S_, table, sub, lr_sub):
     F_lr = y_lr - G_x * x_lr
     # R = -x (the muzzle is behind the impact)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return -x_psi + x_lr * F_psi / F_lr
+        return -x_psi + x_lr * F_psi / F_lr, F_lr
 
 
 def _with(a, idx, values):
@@ -562,7 +568,7 @@ def _with(a, idx, values):
     return out
 
 
-FINE_NODES = 80              # v_imp nodes of the fine predictor table
+FINE_NODES = 48              # v_imp nodes of the fine predictor table
 
 
 def _refine_roots(case, S_, atm, rows, lr, dt, max_range, max_roots, progress=None):
@@ -574,13 +580,17 @@ def _refine_roots(case, S_, atm, rows, lr, dt, max_range, max_roots, progress=No
     pad = 0.05 * (a - c) + 0.002 + 0.02 * abs(c)
     lo_, hi_ = (0.0 if a + pad >= 0 else a + pad), c - pad
     sub = np.unique(rows)
+    # quadratic in path angle, muzzle velocity and drag scale: 1 deg and 5 x 5 nodes hold the predicted muzzle height
+    # to ~0.1 mm for rifles (numerics.predictor_height_miss_m) at a third of the paths of 0.5 deg and 7 x 7
     table = _Table(case.projectile, atm, S_["pa"][sub], S_["mv"][sub], (lo_, hi_), dt, max_range,
-                   progress=progress, k=FINE_NODES, ds=None if S_.get("ds") is None else S_["ds"][sub])
+                   progress=progress, k=FINE_NODES, dtheta=math.radians(1.0), n_mv=5,
+                   ds=None if S_.get("ds") is None else S_["ds"][sub], n_ds=5)
     r2, b2, lr2, t2, enu2 = _find_roots(case, S_, table, rows_all=sub, max_roots=max_roots)
     jac = np.full(r2.size, np.nan)
+    f_lr = np.full(r2.size, np.nan)
     if r2.size:
-        jac = _root_jacobian(case, S_, table, r2, lr2)
-    return table.n_paths, r2, b2, lr2, t2, enu2, jac
+        jac, f_lr = _root_jacobian(case, S_, table, r2, lr2)
+    return table.n_paths, r2, b2, lr2, t2, enu2, jac, f_lr
 
 
 def _integrate_roots(case, S_, model_args, rows, lr, tpred, dt, progress=None):
@@ -667,12 +677,13 @@ def _bullet_paths(case, S_, rng, dt, atm, reach, rho_lo, prog):
     keep = _plausible(cons, enu, S_["P"][rows])
     rows, branch, lr, tpred, enu = rows[keep], branch[keep], lr[keep], tpred[keep], enu[keep]
     fine_paths = 0
-    jac = np.full(rows.size, np.nan)
+    jac = f_lr = np.full(rows.size, np.nan)
     if rows.size:
-        fine_paths, rows, branch, lr, tpred, enu, jac = _refine_roots(
+        fine_paths, rows, branch, lr, tpred, enu, jac, f_lr = _refine_roots(
             case, S_, atm, rows, lr, dt, reach, max_roots, progress=lambda f: prog("predictor table (fine)", f))
         keep = _plausible(cons, enu, S_["P"][rows])
-        rows, branch, lr, tpred, enu, jac = rows[keep], branch[keep], lr[keep], tpred[keep], enu[keep], jac[keep]
+        rows, branch, lr, tpred, enu = rows[keep], branch[keep], lr[keep], tpred[keep], enu[keep]
+        jac, f_lr = jac[keep], f_lr[keep]
     model_args = {"pos": (case.projectile, atm, None), "kw": {"latitude": case.latitude,
                                                              "azimuth": float(np.median(S_["az"]))}}
     numerics = {"method": "rk4", "samples": n, "table_paths": table.n_paths + fine_paths, "roots_found": n_coarse,
@@ -700,14 +711,34 @@ def _bullet_paths(case, S_, rng, dt, atm, reach, rho_lo, prog):
         ym, tm, v_imp, model, nsteps = _integrate_roots(case, S_, model_args, rows, lr, tpred, dt,
                                                         progress=lambda f: prog("backward paths", f))
         numerics["steps"] = nsteps
-        found = np.isfinite(tm)
         P = S_["P"][rows]
-        pos, vel = _to_enu(P, S_["az"][rows], np.nan_to_num(ym))
-        pos[~found] = np.nan
-        h_exact = pos[:, 2] - cons.ground(pos[:, 0], pos[:, 1])
         lo, hi = cons.muzzle_height
+
+        def muzzle(ym, tm):
+            found = np.isfinite(tm)
+            pos, vel = _to_enu(P, S_["az"][rows], np.nan_to_num(ym))
+            pos[~found] = np.nan
+            return found, pos, vel, pos[:, 2] - cons.ground(pos[:, 0], pos[:, 1])
+
+        found, pos, vel, h_exact = muzzle(ym, tm)
         miss = h_exact - S_["h"][rows]
         numerics["predictor_height_miss_m"] = {
+            "median_abs": float(np.nanmedian(np.abs(miss))) if found.any() else None,
+            "p99_abs": float(np.nanpercentile(np.abs(miss), 99)) if found.any() else None}
+        # one Newton step on the exact paths where the predictor missed the sampled muzzle height by more than
+        # 1 mm (steep subsonic shots with a wide BC spread): the muzzle height is then the sampled one, so its
+        # prior stays uniform in the band and the Jacobian belongs to the solution
+        fix = found & (np.abs(miss) > 1e-3) & np.isfinite(f_lr) & (np.abs(f_lr) > 0)
+        numerics["newton_corrected"] = int(fix.sum())
+        if fix.any():
+            k = np.nonzero(fix)[0]
+            lr[k] = lr[k] - miss[k] / f_lr[k]
+            y2, t2, v2, _, _ = _integrate_roots(case, S_, model_args, rows[k], lr[k], 1.15 * tpred[k] - 0.01, dt)
+            ym, tm, v_imp = ym.copy(), tm.copy(), v_imp.copy()
+            ym[k], tm[k], v_imp[k] = y2, t2, v2
+            found, pos, vel, h_exact = muzzle(ym, tm)
+            miss = h_exact - S_["h"][rows]
+        numerics["height_miss_m"] = {
             "median_abs": float(np.nanmedian(np.abs(miss))) if found.any() else None,
             "p99_abs": float(np.nanpercentile(np.abs(miss), 99)) if found.any() else None}
         in_band = found & (h_exact >= lo - 1e-9) & (h_exact <= hi + 1e-9)
