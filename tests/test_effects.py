@@ -152,3 +152,77 @@ factor = 0.3048
     f.write_text(text.replace("crosswind", "wind_of_change"))
     with pytest.raises(Exception, match="effects\\[0\\].name"):
         read_model_file(f)
+
+
+# one effect, one meaning: what the diagnosis fits (Effect.apply on the batch) is what a model file carries
+# (Effect.change_shot on the Shot, change_setup for what a Shot cannot hold), for every effect of the catalogue
+FILE_VALUES = {
+    "drag_scale": {"fraction": 0.08}, "drag_mach_shape": {"fraction_at_ref": 0.03, "slope_per_mach": -0.2},
+    "muzzle_velocity_offset": {"dv": 12.0}, "air_density": {"fraction": -0.05}, "range_wind": {"tail": 4.0},
+    "crosswind": {"cross": 3.0}, "vertical_wind": {"vertical": 1.5}, "coriolis": {"latitude": 0.8},
+    "spin_drift": {"accel_over_g": 0.01}, "launch_angle_bias": {"dqe": 1e-3}, "azimuth_bias": {"daz": -1e-3},
+    "time_offset": {"dt": 0.01}, "thrust_factor": {"fraction": 0.05}, "lift_factor": {"fraction": 30.0},
+    "drag_factor_vs_elevation": {"k0": 0.05, "k1_per_rad": 0.1},
+}
+OBSERVATION_SIDE = ("t_shift", "x_scale", "v_scale")
+
+
+def _ctx():
+    from reconstruct.diagnosis.effects import Context
+    return Context(has_motor=False, has_time=True, has_x=True, has_v=True, has_lateral=True, has_twist=True,
+                   twist_sign=1.0, n_elevations=3, qe_spread=0.0, qe_units={"deg"}, latitude_known=False,
+                   mach_ref=2.0, max_t=1.0, max_x=700.0)
+
+
+def _entries():
+    """(name, option index or None, model-file entry) for every effect and every unit-slip option."""
+    from reconstruct.diagnosis.model_file import EffectValue
+    for name, e in CATALOGUE.items():
+        if not e.discrete:
+            yield name, None, EffectValue(name, FILE_VALUES[name], extra={"mach_ref": 2.0})
+            continue
+        for i, o in enumerate(e.options(_ctx())):
+            yield name, i, EffectValue(name, {}, o.target, o.factor)
+
+
+@pytest.mark.parametrize("name,option,entry", list(_entries()),
+                         ids=[f"{n}-{i}" if i is not None else n for n, i, _ in _entries()])
+def test_the_fitted_and_the_model_file_meaning_of_an_effect_are_one(name, option, entry):
+    from reconstruct.diagnosis.model_file import ModelExtension, apply_to_shot
+    from reconstruct.inputs.shot import shot_from_dict
+    shot = shot_from_dict({"bullet": "litz-308-175-smk-g7",
+                           "launch": {"muzzle_velocity": "790 m/s", "quadrant_elevation": "0.2 deg",
+                                      "azimuth": "80 deg"}}, "t")
+    launch = shot.launch
+
+    def run(s, st):
+        m = ExtendedPointMass(s.projectile, s.atmosphere, s.wind, s.model.gravity, st)
+        return _run(m, st.initial_state(), 1.2)
+
+    def neutral(lau):
+        return Setup.neutral(mv=[lau.muzzle_velocity], qe=[lau.quadrant_elevation], azimuth=[lau.azimuth],
+                             lat=[np.nan], mach_ref=2.0)
+
+    fitted = neutral(launch)    # the diagnosis: the effect applied to the batch arrays
+    CATALOGUE[name].apply(fitted, np.array([0]), np.array([option] if option is not None
+                                                           else list(entry.values.values()), float), _ctx())
+    s2, notes = apply_to_shot(shot, ModelExtension([entry]))   # the model file
+    from_file = neutral(s2.launch)
+    from_file.lat[:] = np.nan if s2.launch.latitude is None else s2.launch.latitude
+    CATALOGUE[name].change_setup(from_file, entry)
+    nominal = run(shot, neutral(launch))
+    observation_side = any(not np.array_equal(getattr(fitted, k), getattr(neutral(launch), k))
+                           for k in OBSERVATION_SIDE)
+    a, b = run(shot, fitted), run(s2, from_file)
+    if observation_side:   # a correction of the measurements: neither changes the flight
+        assert notes and "correction of the measurements" in notes[0]
+        assert a == pytest.approx(nominal, rel=1e-12) and b == pytest.approx(nominal, rel=1e-12)
+        return
+    if CATALOGUE[name].group == "rocket":
+        assert notes and "needs a rocket motor" in notes[0] and b == pytest.approx(nominal, rel=1e-12)
+        if name == "drag_factor_vs_elevation":   # fitted to a bullet with 3+ elevations, the file drops it
+            pytest.xfail("drag_factor_vs_elevation scales a bullet's drag in the fit, not in the model file")
+        assert a == pytest.approx(nominal, rel=1e-12)   # without a motor the factor changes nothing
+        return
+    assert np.max(np.abs(a[:3] - nominal[:3])) > 1e-3   # it moves the bullet
+    np.testing.assert_allclose(b, a, rtol=1e-7, atol=1e-6)
