@@ -25,6 +25,12 @@ from reconstruct.inputs.observations import (ANCHORS, PLACED_BY_AT, PLACED_BY_ON
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLE = ROOT / "cases/sessions/radar_308_crosswind.toml"
+
+
+@pytest.fixture(scope="session")
+def example_crosswind():
+    """The example session diagnosed for a crosswind (the control of several tests), computed once."""
+    return diagnose(load_session(EXAMPLE), effects=["crosswind"], loso=False)
 FEW = ["crosswind", "time_offset", "drag_scale", "muzzle_velocity_offset"]
 
 
@@ -161,7 +167,7 @@ def test_absurd_cell_is_refused_at_reading(tmp_path):
             parse_observation_rows([row], ["1"], SigmaDefaults(), source="rows")
 
 
-def test_moderate_bad_cell_is_named_as_an_outlier(tmp_path):
+def test_moderate_bad_cell_is_named_as_an_outlier(tmp_path, example_crosswind):
     """A board height typed 3 m off (inside the limits) is named with file, line, shot, quantity and z."""
     rows = example_rows()
     i = next(k for k, r in enumerate(rows) if r["shot"] == "2" and r["x_m"] == "500")
@@ -174,7 +180,7 @@ def test_moderate_bad_cell_is_named_as_an_outlier(tmp_path):
     assert worst.standardized > 5 and worst.file == str(tmp_path / "s.csv")
     assert f"line {line}" in res.conclusion and "outlying" in res.conclusion
     assert len(res.outliers) <= 2
-    clean = diagnose(load_session(EXAMPLE), effects=["crosswind"], loso=False)
+    clean = example_crosswind
     assert clean.outliers == [] and clean.verdict == "explained"
 
 
@@ -197,7 +203,7 @@ def test_row_beyond_the_flight_is_named_and_excluded(tmp_path):
 
 
 # ------------------------------------------------------------------------------------- S5: duplicated rows
-def test_duplicated_rows_are_flagged(tmp_path):
+def test_duplicated_rows_are_flagged(tmp_path, example_crosswind):
     rows = example_rows()
     path = write_session(tmp_path, rows + rows, ["shot", "t_s", "x_m", "y_m", "z_m", "v_mps", "at"])
     res = diagnose(load_session(path), effects=["crosswind"], loso=False)
@@ -205,7 +211,7 @@ def test_duplicated_rows_are_flagged(tmp_path):
     assert res.duplicates[0] == Duplicate(file=str(tmp_path / "s.csv"), line=len(rows) + 2, shot="1", same_as_line=2)
     assert "standard errors would be understated" in res.conclusion
     assert any("repeat earlier rows exactly" in w for w in res.warnings)
-    single = diagnose(load_session(EXAMPLE), effects=["crosswind"], loso=False)
+    single = example_crosswind
     assert single.duplicates == [] and "duplicate" not in single.conclusion
 
 
