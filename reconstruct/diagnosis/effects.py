@@ -2,7 +2,11 @@
 
 Each effect is a parameterised extension of the nominal point-mass model (or of the point-mass rocket proxy
 for seed 000's factors) with physical bounds, the signature it leaves in the residuals, and a sentence that
-names the cause in an expert's words. The names are a fixed vocabulary (listed in docs/diagnose.md).
+names the cause in an expert's words. The names are a fixed vocabulary (listed in docs/diagnose.md). Everything
+an effect means is one object, an :class:`Effect` subclass registered once in ``CATALOGUE``: how it changes the
+batched model (``apply``), how it changes a shot for a model file (``change_shot``, ``change_setup``), its
+sentence, where it applies (``ok``), and how the hidden-effect tests hide it in synthetic data (``hide``, from
+``magnitudes``, in its ``scenario``; the generator itself is diagnosis/synthetic.py).
 
 The extended model is one derivative function for a batch, :class:`ExtendedPointMass`, whose per-trajectory
 arrays (held in a :class:`Setup`) the effects set: drag and density scales, a Mach tilt of the drag curve, a
