@@ -1,5 +1,7 @@
 """`reconstruct firing-table`: trajectory elements, unit corrections, fitting factors, the CLI."""
 
+import csv
+import hashlib
 import json
 import math
 from dataclasses import replace
@@ -142,9 +144,15 @@ def test_cli_json_and_csv(tmp_path):
     res = runner.invoke(app, ["firing-table", str(f), "--json", "--csv", str(out)])
     assert res.exit_code == 0, res.output
     obj = json.loads(res.stdout)
-    assert len(obj["rows"]) == 2 and obj["provenance"]["inputs_sha256"][str(f)]
+    assert len(obj["rows"]) == 2
+    assert obj["provenance"]["inputs_sha256"][str(f)] == hashlib.sha256(f.read_bytes()).hexdigest()
     lines = out.read_text().splitlines()
     assert lines[0].startswith("qe_deg,range_m,tof_s,drift_m,apex_m,angle_of_fall_deg") and len(lines) == 3
+    # the CSV holds the same rows as the JSON, to its printed digits
+    for row, line in zip(obj["rows"], csv.DictReader(lines), strict=True):
+        for key in ("qe_deg", "range_m", "tof_s", "apex_m"):
+            digits = len(line[key].partition(".")[2])
+            assert float(line[key]) == pytest.approx(row[key], abs=0.5 * 10.0 ** -digits + 1e-12), key
 
 
 @pytest.mark.parametrize("patch, field", [
