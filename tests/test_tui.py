@@ -71,7 +71,6 @@ def test_workflow_load_edit_solve_export(tmp_path):
         app = ReconstructApp(CASE)
         async with app.run_test(size=SMALL) as pilot:
             await pilot.pause()
-            assert app.screen.id is None or True
             assert type(app.screen).__name__ == "CaseScreen"
             status = str(app.screen.query_one("#case-status").render())
             assert "complete" in status
