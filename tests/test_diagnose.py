@@ -6,6 +6,7 @@ PointMass + DOPRI5 at 1e-10, layered winds, the true station air, earth rotation
 truth, per-shot muzzle-velocity and angle jitter, noise at the stated sigmas).
 """
 
+import inspect
 import json
 import math
 from pathlib import Path
@@ -29,18 +30,12 @@ def run_case(effect, seed, second=None, scenario=None, **kw):
     return case, diagnose(ses, loso=kw.pop("loso", False), **kw)
 
 
-_RUNS = {}
-
-
 def diagnosed(effect, seed):
-    """The hidden-effect suite's diagnosis of ``effect``, computed once per test process (the tests that look at
-    the same diagnosis share it). One round: the suite asks whether the hidden effect is the one the search names
-    first (every sweep of benchmarks/diagnose_results.md names a bullet's hidden effect in the first round and
-    accepts nothing after it), and what its fit alone recovers."""
-    key = (effect, seed)
-    if key not in _RUNS:
-        _RUNS[key] = run_case(effect, seed, max_effects=1)
-    return _RUNS[key]
+    """The hidden-effect suite's diagnosis of ``effect``: one round of the search. The suite asks whether the
+    hidden effect is the one the search names first (every sweep of benchmarks/diagnose_results.md names a
+    bullet's hidden effect in the first round and accepts nothing after it) and what its fit alone recovers;
+    the later rounds are test_two_effects_at_once's."""
+    return run_case(effect, seed, max_effects=1)
 
 
 def fitted(res, name):
@@ -94,25 +89,34 @@ def recovered(case, res, name) -> tuple[bool, str]:
     return ok, f"{k} {v:.4g} ± {s:.2g} vs truth {tv:.4g}"
 
 
-#: every effect of the catalogue, every run, each with its own seed (a seeded stream); air_density, crosswind and
-#: muzzle_velocity_offset take the seeds of the tests below that look at the same diagnosis or data
+#: every effect of the catalogue, every run, each with its own seed (a seeded stream); air_density and crosswind
+#: take the seeds of the tests below that check them together with what else their diagnosis shows (one
+#: diagnosis, one test: a cache shared between tests would not survive pytest-xdist's workers)
 _rng = np.random.default_rng(20240605)
 SEEDS = {e: int(_rng.integers(1000)) for e in CATALOGUE}
-SEEDS.update(air_density=21, crosswind=8, muzzle_velocity_offset=3)
+SEEDS.update(air_density=21, crosswind=8)
+CHECKED_ELSEWHERE = {"air_density": "test_indistinguishable_effects_are_reported_with_the_measurement_that_separates_them",
+                     "crosswind": "test_extended_model_from_the_file_predicts_the_measured_hits"}
 
 
 def test_the_hidden_effect_suite_covers_the_whole_catalogue():
     assert set(SEEDS) == set(CATALOGUE) == set(BULLET_EFFECTS) | set(ROCKET_EFFECTS)
     assert ROCKET_EFFECTS == ["thrust_factor", "lift_factor", "drag_factor_vs_elevation"]
+    for effect, test in CHECKED_ELSEWHERE.items():
+        assert f'assert_named_and_recovered(case, res, "{effect}")' in inspect.getsource(globals()[test])
 
 
-@pytest.mark.parametrize("effect", list(CATALOGUE))
-def test_hidden_effect_is_named_and_recovered(effect):
-    case, res = diagnosed(effect, SEEDS[effect])
+def assert_named_and_recovered(case, res, effect):
     assert case["truth"]["effects"] == [effect] and effect in case["truth"]["values"]
     assert named(res, effect), (effect, res.selected, res.conclusion)
     ok, msg = recovered(case, res, effect)
     assert ok, msg
+
+
+@pytest.mark.parametrize("effect", [e for e in CATALOGUE if e not in CHECKED_ELSEWHERE])
+def test_hidden_effect_is_named_and_recovered(effect):
+    case, res = diagnosed(effect, SEEDS[effect])
+    assert_named_and_recovered(case, res, effect)
 
 
 def test_null_case_names_nothing():
@@ -136,28 +140,27 @@ def test_two_effects_at_once():
 
 def test_indistinguishable_effects_are_reported_with_the_measurement_that_separates_them():
     case, res = diagnosed("air_density", SEEDS["air_density"])
+    assert_named_and_recovered(case, res, "air_density")
     groups = [set(g.effects) for g in res.indistinguishable]
     assert {"drag_scale", "air_density"} in groups, res.indistinguishable
     assert "cannot tell" in res.conclusion and "atmosphere" in res.conclusion
-    ok, msg = recovered(case, res, "air_density")
-    assert ok, msg
 
 
 def test_diagnose_table_for_validate():
     """A seed-style table (observed drops and TOFs at ranges) passed as rows; the cause comes back named."""
-    case, full = diagnosed("muzzle_velocity_offset", SEEDS["muzzle_velocity_offset"])
+    case = hidden_effect_case("muzzle_velocity_offset", np.random.default_rng(3))
     rows = [r for r in case["rows"] if "x_m" in r]          # only the target boards, as a paper's table
     res = diagnose_table(rows, session=case["session"], source="seed table (test)")
     assert res["selected"][:1] == ["muzzle_velocity_offset"], res["conclusion"]
     assert "muzzle velocity" in res["conclusion"]
     # the table API returns the documented JSON: what `diagnose --json` prints, through JSON and back unchanged
     assert json.loads(json.dumps(res)) == res
-    assert list(res) == list(full.to_json())
+    assert list(res) == [k for k in DOCUMENTED_KEYS if k != "provenance"]   # provenance: the command's
     assert res["session"] == {"title": case["session"]["title"], "source": "seed table (test)", "shots": 5,
                               "observations": len(rows), "values": res["nominal"]["n"], "model": "point mass",
                               "integration_step_s": res["numerics"]["integration_step_s"]}
-    # only the table's values are compared (no radar speeds), and they alone recover the offset
-    assert res["nominal"]["n"] < full.nominal.n
+    # the table's values are compared (time, drop, lateral at every board), and they alone recover the offset
+    assert res["nominal"]["n"] == 3 * len(rows)
     (d,) = [d for d in res["selected_detail"] if d["effect"] == "muzzle_velocity_offset"]
     dv, se = d["parameters"]["dv"], d["standard_errors"]["dv"]
     truth = case["truth"]["values"]["muzzle_velocity_offset"]["dv"]
@@ -186,7 +189,8 @@ def test_cli_json_report_model_file_and_recording(tmp_path):
     from reconstruct.output.recording import entity_paths
     r = CliRunner().invoke(_app(), ["diagnose", str(ROOT / "cases/sessions/radar_308_crosswind.toml"), "--json",
                                     "--report", str(tmp_path / "r.md"), "--model-file-out", str(tmp_path / "m.toml"),
-                                    "--rrd", str(tmp_path / "d.rrd"), "--no-held-out"])
+                                    "--rrd", str(tmp_path / "d.rrd"), "--no-held-out",
+                                    "--effects", "crosswind,azimuth_bias,spin_drift,drag_scale"])
     assert r.exit_code == 0, r.output
     out = json.loads(r.stdout)
     assert out["selected"] == ["crosswind"]
@@ -195,6 +199,8 @@ def test_cli_json_report_model_file_and_recording(tmp_path):
     # --no-held-out: no leave-one-shot-out refits (test_two_effects_at_once checks them)
     assert "rms_normalized_extended" not in out["gain"]["held_out"]
     assert out["provenance"]["settings"]["leave_one_shot_out"] is False
+    # --effects: only those are tried (the whole catalogue is the hidden-effect suite's)
+    assert out["candidates_tried"] == ["crosswind", "azimuth_bias", "spin_drift", "drag_scale"]
     assert out["provenance"]["inputs_sha256"]
     assert "crosswind" in (tmp_path / "r.md").read_text()
     from reconstruct.diagnosis.model_file import read_model_file
@@ -223,6 +229,7 @@ def test_extended_model_from_the_file_predicts_the_measured_hits(tmp_path):
     from reconstruct.inputs.shot import shot_from_dict
     from reconstruct.flight.simulate import simulate
     case, res = diagnosed("crosswind", SEEDS["crosswind"])
+    assert_named_and_recovered(case, res, "crosswind")
     write_model_file(tmp_path / "m.toml", res)
     doc = case["session"]
     sh = doc["shots"][0]
