@@ -4,6 +4,10 @@ import pytest
 
 os.environ.setdefault("CI", "true")  # rerun CLI: no analytics banner
 os.environ.setdefault("RERUN_TELEMETRY_ENABLED", "false")
+# One BLAS thread per process: the suite runs one pytest-xdist worker per core, and OpenBLAS threads on top of them
+# only spin against each other (a quarter to a third less CPU for the diagnosis and inverse tests). Set here, before
+# numpy is imported; the workers and the commands that tests start inherit it.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 
 def pytest_addoption(parser):
