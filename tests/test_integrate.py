@@ -43,8 +43,13 @@ def test_vacuum_closed_form_batch(method):
 
 
 def _scipy_reference(model, y0, t_end):
-    f = lambda t, y: model(np.array([t]), y[None, :], np.array([0]))[0]
-    r = solve_ivp(f, (0.0, t_end), y0, method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True)
+    """solve_ivp (DOP853, rtol = atol = 1e-12) of one path (y0 (6,)), or of n paths as one system (y0 (n, 6): one
+    solve instead of n, the states side by side in ``r.y``, (6 n, steps))."""
+    y0 = np.asarray(y0, float)
+    n = 1 if y0.ndim == 1 else y0.shape[0]
+    idx = np.arange(n)
+    f = lambda t, y: model(np.full(n, t), y.reshape(n, 6), idx).reshape(-1)
+    r = solve_ivp(f, (0.0, t_end), y0.reshape(-1), method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True)
     return r
 
 
@@ -59,7 +64,7 @@ def reference():
 
     def get(atmosphere: str, y0, t_end: float):
         y0 = np.asarray(y0, float)
-        key = (atmosphere, tuple(y0), float(t_end))
+        key = (atmosphere, tuple(y0.reshape(-1)), y0.shape, float(t_end))
         if key not in cache:
             model = PointMass(bullet_308_175(), ATMOSPHERES[atmosphere]())
             cache[key] = _scipy_reference(model, y0, t_end)
@@ -75,10 +80,10 @@ def test_point_mass_against_solve_ivp(method, kw, tol, reference):
     y0 = np.zeros((3, 6))
     y0[:, 3], y0[:, 4] = 792.5 * np.cos(qe), 792.5 * np.sin(qe)
     sol = integrate(model, 0.0, y0, 3.0, method=method, **kw)
+    ref = reference("standard", y0, 3.0).y[:, -1].reshape(3, 6)
     for i in range(3):
-        ref = reference("standard", y0[i], 3.0)
-        np.testing.assert_allclose(sol.y[i, :3], ref.y[:3, -1], atol=tol * 10, rtol=0)   # metres
-        np.testing.assert_allclose(sol.y[i, 3:], ref.y[3:, -1], atol=tol * 10, rtol=0)   # m/s
+        np.testing.assert_allclose(sol.y[i, :3], ref[i, :3], atol=tol * 10, rtol=0)   # metres
+        np.testing.assert_allclose(sol.y[i, 3:], ref[i, 3:], atol=tol * 10, rtol=0)   # m/s
 
 
 def test_rk4_error_shrinks_fourth_order(reference):
