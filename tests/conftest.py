@@ -8,6 +8,9 @@ os.environ.setdefault("RERUN_TELEMETRY_ENABLED", "false")
 # only spin against each other (a quarter to a third less CPU for the diagnosis and inverse tests). Set here, before
 # numpy is imported; the workers and the commands that tests start inherit it.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+# numba's parallel kernels run on OpenMP threads; idle ones sleep rather than spin against the other worker
+# (point_mass_fast + inverse_refine + diagnose_sanity: 24 -> 21 s CPU). Same threads, same results.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 
 def pytest_addoption(parser):
