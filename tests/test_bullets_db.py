@@ -318,8 +318,10 @@ def test_solve_samples_the_drag_with_bc_sigma(rifle_case):
     assert np.all(r0.solutions["drag_scale"] == 1.0)
     ds = r1.solutions["drag_scale"]
     assert abs(np.std(ds) - 0.10) < 0.01 and abs(np.mean(ds) - 1.0) < 0.01
-    # the exact paths fly with the sampled drag: the predictor still lands on the sampled muzzle height
-    assert r1.numerics["predictor_height_miss_m"]["p99_abs"] < 0.01
+    # the exact paths fly with the sampled drag and land on the sampled muzzle height (the predictor, then one Newton
+    # step on the exact path where it missed by more than 1 mm)
+    assert r1.numerics["predictor_height_miss_m"]["p99_abs"] < 0.05
+    assert r1.numerics["height_miss_m"]["p99_abs"] < 0.002
     # each path flew with its own drag: more drag, more speed lost between muzzle and impact
     w = r1.solutions["weight"] > 0
     corr = np.corrcoef(ds[w], r1.solutions["impact_speed_mps"][w])[0, 1]
