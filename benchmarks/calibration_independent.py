@@ -53,6 +53,7 @@ GROUND = 0.0
 POSITION_SIGMA = 0.01                # m
 MIN_RANGE, MAX_RANGE = 10.0, 1500.0
 SETTINGS = {"a": "uniform-range", "b": "near-level-long", "c": "walls-and-ground"}
+TRUTH_RANGES = {"a": (50.0, 600.0), "b": (300.0, 900.0), "c": (30.0, 1000.0)}   # the truths' range limits
 BANDS = {0.95: (0.92, 0.985), 0.50: (0.42, 0.58)}   # the issue's pass bands
 DEFAULT_RESULTS = HERE / "calibration_independent_results.md"
 
@@ -150,7 +151,7 @@ def noisy_direction(azimuth: float, path_angle: float, sigma: float, rng: np.ran
 
 
 def case_dict(truth: Truth, sigma_deg: float, *, samples: int, seed: int, noise: bool = True,
-              noise_seed: int = 0, prior: str | None = None) -> dict:
+              noise_seed: int = 0, prior: str | None = None, truth_limits: bool = False) -> dict:
     """The scene as a case (schema of cases/outdoor-rifle-wall-300m.toml), evidence = truth + stated noise."""
     rng = _scene_rng(noise_seed, truth.setting, truth.index, 1 + round(100 * sigma_deg))
     az, pa = math.radians(truth.arrival_azimuth_deg), math.radians(truth.arrival_path_angle_deg)
@@ -170,7 +171,8 @@ def case_dict(truth: Truth, sigma_deg: float, *, samples: int, seed: int, noise:
                       "angle_sigma": f"{sigma_deg:g} deg"}],
         "constraints": {"ground_height": f"{GROUND:g} m", "muzzle_height": [f"{MUZZLE_BAND[0]:g} m",
                                                                               f"{MUZZLE_BAND[1]:g} m"],
-                        "min_range": f"{MIN_RANGE:g} m", "max_range": f"{MAX_RANGE:g} m"},
+                        "min_range": f"{(TRUTH_RANGES[truth.setting][0] if truth_limits else MIN_RANGE):g} m",
+                        "max_range": f"{(TRUTH_RANGES[truth.setting][1] if truth_limits else MAX_RANGE):g} m"},
         "solver": {"samples": samples, "seed": seed},
     }
     if prior:
@@ -185,18 +187,20 @@ def _area(region: dict) -> float:
 
 
 def solve_scene(truth: Truth, sigma_deg: float, *, samples: int, seed: int, noise: bool = True,
-                prior: str | None = None) -> dict:
+                prior: str | None = None, truth_limits: bool = False) -> dict:
     """Solve the scene with reconstruct and score it against the truth."""
     from reconstruct.inverse import in_region, solve
     from reconstruct.inputs.scene import case_from_dict
     doc = case_dict(truth, sigma_deg, samples=samples, seed=1000 + truth.index, noise=noise, noise_seed=seed,
-                    prior=prior)
+                    prior=prior, truth_limits=truth_limits)
     case = case_from_dict(doc, f"<independent scene {truth.setting}{truth.index}>")
     t = time.perf_counter()
     res = solve(case)
     out = {"setting": truth.setting, "index": truth.index, "sigma_deg": sigma_deg, "kind": truth.kind,
            "range_m": truth.range_m, "qe_deg": truth.qe_deg, "drag_scale": truth.drag_scale, "status": res.status,
            "case_bc_sigma": (res.summary.get("projectile") or {}).get("bc_sigma"),
+           "prior": (prior or "uniform-area") + (" (truth's range limits)" if truth_limits else ""),
+           "samples": samples,
            "seconds": time.perf_counter() - t}
     sh = res.summary.get("shooter") if res.status == "ok" else None
     if sh is None:
@@ -212,21 +216,21 @@ def solve_scene(truth: Truth, sigma_deg: float, *, samples: int, seed: int, nois
         area95=_area(sh["region"]), area50=_area(sh["region_50"]), headline_range_m=float(sh["range_m"]),
         branches=len(sh.get("branches", [])),
         main_mass=max((b["mass"] for b in sh.get("branches", [])), default=math.nan),
-        pareto_k=res.numerics.get("pareto_k"), effective=res.numerics.get("effective_samples"),
-        prior=(sh.get("prior") or {}).get("kind"))
+        pareto_k=res.numerics.get("pareto_k"), effective=res.numerics.get("effective_samples"))
     return out
 
 
 def _job(args):
-    setting, index, seed, sigmas, samples, bc_sigma, prior = args
+    setting, index, seed, sigmas, samples, bc_sigma, prior, truth_limits = args
     truth = make_truth(setting, index, seed, bc_sigma)
-    return truth, [solve_scene(truth, s, samples=samples, seed=seed, prior=prior) for s in sigmas]
+    return truth, [solve_scene(truth, s, samples=samples, seed=seed, prior=prior, truth_limits=truth_limits)
+                   for s in sigmas]
 
 
-def run(settings, sigmas, n, samples, seed, jobs=1, log=None, prior=None):
+def run(settings, sigmas, n, samples, seed, jobs=1, log=None, prior=None, truth_limits=False):
     """All scenes: {(setting, sigma): [record, ...]} and the truths."""
     bc_sigma = case_bc_sigma()
-    tasks = [(s, k, seed, tuple(sigmas), samples, bc_sigma, prior) for s in settings for k in range(n)]
+    tasks = [(s, k, seed, tuple(sigmas), samples, bc_sigma, prior, truth_limits) for s in settings for k in range(n)]
     records = {(s, sg): [] for s in settings for sg in sigmas}
     truths = []
     t0 = time.perf_counter()
@@ -319,14 +323,17 @@ def markdown(records: dict, command: str, samples: int, seed: int, elapsed: floa
              "muzzle velocity 790 ± 15 m/s (truth drawn from it), muzzle 0.3–1.8 m, position σ 1 cm, "
              "range limits 10–1500 m. Coverage ± binomial standard error; pass bands of the issue: "
              "95 %: 92–98.5 %, 50 %: 42–58 %."), "",
-             ("| setting | angle σ | n | 95 % region | 50 % region | 95 % range interval | 50 % range interval | "
-             "median headline error | median area 95 % / 50 % | contradictions | Pareto k̂ > 0.7 |"),
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for (setting, sigma), recs in records.items():
+             ("| setting | case's prior | angle σ | n | 95 % region | 50 % region | 95 % range interval | "
+              "50 % range interval | median headline error | median area 95 % / 50 % | contradictions | "
+              "Pareto k̂ > 0.7 |"),
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for key, recs in records.items():
         if not recs:
             continue
+        setting, sigma = key[0], key[1]
+        prior = key[2] if len(key) > 2 else (recs[0].get("prior") or "uniform-area")
         s = summarize(recs)
-        lines.append(f"| {setting} {SETTINGS[setting]} | {sigma:g}° | {len(recs)} | {_cell(s['in95'])} | "
+        lines.append(f"| {setting} {SETTINGS[setting]} | {prior} | {sigma:g}° | {len(recs)} | {_cell(s['in95'])} | "
                      f"{_cell(s['in50'])} | {_cell(s['range95'])} | {_cell(s['range50'])} | "
                      f"{s['median_error_m']:.1f} m | {s['median_area95_m2']:.0f} / {s['median_area50_m2']:.0f} m² | "
                      f"{s['contradictions']} | {s['heavy_tail']} |")
@@ -355,7 +362,23 @@ def main(argv=None) -> int:
     ap.add_argument("--json", type=Path, default=None, help="also write every scene's record here")
     ap.add_argument("--prior", default=None, help="the case's [prior] kind (default: none stated, the solver's "
                     "default uniform-area); uniform-range matches the truths of settings a and b")
+    ap.add_argument("--truth-limits", action="store_true", help="the case states the truths' own range limits "
+                    "(a 50-600 m, b 300-900 m, c 30-1000 m) instead of 10-1500 m: with --prior uniform-range the "
+                    "case's prior is then exactly the truths' for a and b")
+    ap.add_argument("--merge", type=Path, nargs="+", default=None, help="combine the --json records of earlier "
+                    "runs (grouped by setting, angle sigma and the case's prior) into one table (--out); no solving")
     a = ap.parse_args(argv)
+    if a.merge:
+        recs = [r for f in a.merge for r in json.loads(f.read_text())["records"]]
+        groups: dict = {}
+        for r in sorted(recs, key=lambda r: (r["setting"], r.get("prior") or "", r["sigma_deg"])):
+            groups.setdefault((r["setting"], r["sigma_deg"], r.get("prior") or "uniform-area"), []).append(r)
+        command = "python benchmarks/calibration_independent.py --merge " + " ".join(f.name for f in a.merge)
+        text = markdown(groups, command, int(np.median([r.get("samples", a.samples) for r in recs])), a.seed,
+                        sum(r["seconds"] for r in recs), bc_sigma=case_bc_sigma())
+        print(text)
+        write_atomic(a.out, text)
+        return 0
     settings = [s.strip() for s in a.settings.split(",") if s.strip()]
     bad = [s for s in settings if s not in SETTINGS]
     if bad or a.n < 1:
@@ -365,7 +388,8 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     commit, bc_sigma = solver_version(), case_bc_sigma()
     records, truths = run(settings, sigmas, a.n, a.samples, a.seed, a.jobs,
-                          log=lambda m: print(m, file=sys.stderr, flush=True), prior=a.prior)
+                          log=lambda m: print(m, file=sys.stderr, flush=True), prior=a.prior,
+                          truth_limits=a.truth_limits)
     text = markdown(records, command.strip(), a.samples, a.seed, time.perf_counter() - t0, commit, bc_sigma)
     print(text)
     write_atomic(a.out, text)

@@ -528,14 +528,27 @@ def _root_jacobian(case, S_, table, sub, lr_sub):
     mv = S_["mv"][sub]
     ds = None if S_.get("ds") is None else S_["ds"][sub]
     h = table.lr[1] - table.lr[0]
-    u = np.clip((lr_sub - table.lr[0]) / h, 0, table.lr.size - 1 - 1e-9)
+    K = table.lr.size
+    u = np.clip((lr_sub - table.lr[0]) / h, 0, K - 1 - 1e-9)
     j = u.astype(int)
     fr = u - j
-    cols = np.stack([j, j + 1], 1)
-    at = lambda A: A[:, 0] + fr * (A[:, 1] - A[:, 0])    # noqa: E731
+    # nodes j-1 .. j+2 (clipped): the cubic Hermite through them gives the slopes at the root; near the fold the
+    # secant over the cell is not enough (F is tangent to zero there and dR/dpsi ~ 1 / F_lr)
+    cols = np.clip(np.stack([j - 1, j, j + 1, j + 2], 1), 0, K - 1)
+    at = lambda A: A[:, 1] + fr * (A[:, 2] - A[:, 1])    # noqa: E731
     Sx, Qx, _ = table.at(th, mv, ds, cols=cols)
     S0, Q0 = at(Sx), at(Qx)
-    S_lr, Q_lr = (Sx[:, 1] - Sx[:, 0]) / h, (Qx[:, 1] - Qx[:, 0]) / h
+
+    def d_lr(A):
+        """d/dlr at the root of the Catmull-Rom cubic through the four nodes of each row."""
+        jm, jp = cols[:, 0], cols[:, 3]
+        m0 = (A[:, 2] - A[:, 0]) / np.maximum(j + 1 - jm, 1) / h
+        m1 = (A[:, 3] - A[:, 1]) / np.maximum(jp - j, 1) / h
+        f0, f1, t = A[:, 1], A[:, 2], fr
+        return ((6 * t * t - 6 * t) * f0 / h + (3 * t * t - 4 * t + 1) * m0 + (-6 * t * t + 6 * t) * f1 / h
+                + (3 * t * t - 2 * t) * m1)
+
+    S_lr, Q_lr = d_lr(Sx), d_lr(Qx)
     eps = 0.5 * float(table.th[1] - table.th[0]) if table.th.size > 1 else 1e-4
     lo_, hi_ = float(table.th[0]), float(table.th[-1])
     pp, pm = np.minimum(th + eps, hi_), np.maximum(th - eps, lo_)
