@@ -262,17 +262,26 @@ class Constraints:
             return self.terrain.describe()
         return f"plane U = {self.ground_height:.2f} m + {self.ground_slope[0]:g} E + {self.ground_slope[1]:g} N"
 
-    def region_ok(self, enu: np.ndarray, impact: np.ndarray) -> np.ndarray:
-        """Boolean (n,) : shooter positions ``enu`` (n, 3) inside the region limits."""
-        ok = np.isfinite(enu).all(axis=1)
-        rng = np.hypot(enu[:, 0] - impact[..., 0], enu[:, 1] - impact[..., 1])
+    def plan_ok(self, E, N, impact) -> np.ndarray:
+        """Boolean: plan positions (E, N) inside the plan limits (range from ``impact``, east, north)."""
+        E, N = np.asarray(E, float), np.asarray(N, float)
+        impact = np.asarray(impact, float)
+        ok = np.ones(np.broadcast(E, N).shape, bool)
+        rng = np.hypot(E - impact[..., 0], N - impact[..., 1])
         if self.min_range is not None:
             ok &= rng >= self.min_range
         if self.max_range is not None:
             ok &= rng <= self.max_range
-        for k, lim in enumerate((self.east, self.north, self.up)):
+        for X, lim in ((E, self.east), (N, self.north)):
             if lim is not None:
-                ok &= (enu[:, k] >= lim[0]) & (enu[:, k] <= lim[1])
+                ok &= (X >= lim[0]) & (X <= lim[1])
+        return ok
+
+    def region_ok(self, enu: np.ndarray, impact: np.ndarray) -> np.ndarray:
+        """Boolean (n,) : shooter positions ``enu`` (n, 3) inside the region limits."""
+        ok = np.isfinite(enu).all(axis=1) & self.plan_ok(enu[:, 0], enu[:, 1], impact)
+        if self.up is not None:
+            ok &= (enu[:, 2] >= self.up[0]) & (enu[:, 2] <= self.up[1])
         return ok
 
 

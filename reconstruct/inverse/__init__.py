@@ -394,6 +394,12 @@ def _cubic(t, f0, f1, m0, m1, h):
     return (2 * t3 - 3 * t2 + 1) * f0 + (t3 - 2 * t2 + t) * h * m0 + (-2 * t3 + 3 * t2) * f1 + (t3 - t2) * h * m1
 
 
+def _cubic_slope(t, f0, f1, m0, m1, h):
+    """d/dlr of :func:`_cubic` at t (the cell's length h)."""
+    return ((6 * t * t - 6 * t) * f0 / h + (3 * t * t - 4 * t + 1) * m0 + (-6 * t * t + 6 * t) * f1 / h
+            + (3 * t * t - 2 * t) * m1)
+
+
 def _cubic_root(lr, F, j, t0=None, t1=None):
     """Refine a root of F (n, K) bracketed in the cell between nodes j and j+1 (in its part [t0, t1] of the cell,
     default all of it) by bisection on the cubic Hermite in log rho with Catmull-Rom slopes."""
@@ -544,9 +550,7 @@ def _root_jacobian(case, S_, table, sub, lr_sub):
         jm, jp = cols[:, 0], cols[:, 3]
         m0 = (A[:, 2] - A[:, 0]) / np.maximum(j + 1 - jm, 1) / h
         m1 = (A[:, 3] - A[:, 1]) / np.maximum(jp - j, 1) / h
-        f0, f1, t = A[:, 1], A[:, 2], fr
-        return ((6 * t * t - 6 * t) * f0 / h + (3 * t * t - 4 * t + 1) * m0 + (-6 * t * t + 6 * t) * f1 / h
-                + (3 * t * t - 2 * t) * m1)
+        return _cubic_slope(fr, A[:, 1], A[:, 2], m0, m1, h)
 
     S_lr, Q_lr = d_lr(Sx), d_lr(Qx)
     eps = 0.5 * float(table.th[1] - table.th[0]) if table.th.size > 1 else 1e-4
@@ -573,12 +577,6 @@ def _root_jacobian(case, S_, table, sub, lr_sub):
     # R = -x (the muzzle is behind the impact)
     with np.errstate(divide="ignore", invalid="ignore"):
         return -x_psi + x_lr * F_psi / F_lr, F_lr
-
-
-def _with(a, idx, values):
-    out = a.copy()
-    out[idx] = values
-    return out
 
 
 FINE_NODES = 48              # v_imp nodes of the fine predictor table
@@ -766,13 +764,10 @@ def _bullet_paths(case, S_, rng, dt, atm, reach, rho_lo, prog):
         log_jac = log_jacobian(rng_h, jac, S_["pa"][rows])
         logw += log_prior + log_jac
         ok = in_band & in_reg & np.isfinite(logw)
-        w = np.zeros(rows.size)
-        if ok.any():
-            w[ok] = np.exp(logw[ok] - logw[ok].max())
         logw = np.where(ok, logw, -np.inf)
         speed0 = np.linalg.norm(vel, axis=1)
         sol = {"sample": rows, "branch": branch, "e_m": pos[:, 0], "n_m": pos[:, 1], "u_m": pos[:, 2],
-               "weight": w, "range_m": np.hypot(pos[:, 0] - P[:, 0], pos[:, 1] - P[:, 1]),
+               "range_m": np.hypot(pos[:, 0] - P[:, 0], pos[:, 1] - P[:, 1]),
                "muzzle_height_m": h_exact,
                "quadrant_elevation_deg": np.degrees(np.arcsin(np.clip(vel[:, 2] / np.maximum(speed0, 1e-9), -1, 1))),
                "azimuth_deg": np.degrees(np.mod(np.arctan2(vel[:, 0], vel[:, 1]), 2 * math.pi)),
@@ -824,12 +819,6 @@ def _several_bullets(case, S_, rng, dt, atm, reach, rho_lo, prog):
     if parts:
         keys = [k for k in parts[0] if all(k in p_ for p_ in parts)]
         sol = {k: np.concatenate([p_[k] for p_ in parts]) for k in keys}
-        lw = sol["logw"]
-        w = np.zeros(lw.size)
-        ok = np.isfinite(lw)
-        if ok.any():
-            w[ok] = np.exp(lw[ok] - lw[ok].max())
-        sol["weight"] = w
     got = [x for x in nums if x.get("samples")]
     numerics = {"method": "rk4", "samples": n, "bullets": nums,
                 "table_paths": int(sum(x.get("table_paths", 0) for x in got)),
@@ -904,7 +893,11 @@ def _solve(case: Case, samples: int | None = None, seed: int | None = None, *, d
 
     # Pareto-smoothed importance weights over every solution (all bullets together)
     k_hat = math.nan
-    if sol and np.isfinite(sol["logw"]).any():
+    if sol:
+        lw = sol["logw"]
+        fin = np.isfinite(lw)
+        sol["weight"] = np.where(fin, np.exp(lw - (lw[fin].max() if fin.any() else 0.0)), 0.0)
+    if sol and fin.any():
         numerics["effective_samples_raw"] = effective_size(sol["weight"])
         lw, k_hat = psis(sol["logw"])
         sol["weight"] = np.where(np.isfinite(lw), np.exp(lw), 0.0)
@@ -1163,21 +1156,8 @@ def _headline_point(sol, w, mb) -> dict:
 
 def _admissible(case):
     """Plan positions (E, N) the region limits allow (for the regions; muzzle height is not a plan limit)."""
-    cons = case.constraints
     P0 = case.path_items()[0].position
-
-    def ok(E, N):
-        good = np.ones(np.shape(E), bool)
-        r = np.hypot(E - P0[0], N - P0[1])
-        if cons.min_range is not None:
-            good &= r >= cons.min_range
-        if cons.max_range is not None:
-            good &= r <= cons.max_range
-        for lim, X in ((cons.east, E), (cons.north, N)):
-            if lim is not None:
-                good &= (X >= lim[0]) & (X <= lim[1])
-        return good
-    return ok
+    return lambda E, N: case.constraints.plan_ok(E, N, P0)
 
 
 def _clip_plan(case):

@@ -52,16 +52,11 @@ def region_outlines(region: dict | None) -> list[tuple[np.ndarray, bool]]:
     of its summary ellipse."""
     if not region:
         return []
-    from reconstruct.inverse import ellipse_outline  # deferred: the inverse module loads scipy
+    from reconstruct.inverse import outline  # deferred: the inverse module loads scipy
 
     parts = region.get("parts") or [region]
-    out = []
-    for p in parts:
-        if p.get("polygon_m"):
-            out.append((np.asarray(p["polygon_m"], float).reshape(-1, 2), True))
-        elif "covariance_m2" in p:
-            out.append((np.asarray(ellipse_outline(p), float), False))
-    return out
+    return [(np.asarray(outline(p), float).reshape(-1, 2), "polygon_m" in p) for p in parts
+            if p.get("polygon_m") or "covariance_m2" in p]
 
 
 def _headline(sh) -> bool:
