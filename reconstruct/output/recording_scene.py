@@ -25,6 +25,7 @@ import numpy as np
 from reconstruct.inverse import outline, trace
 from reconstruct.output.figures import path_colours
 from reconstruct.output.recording import recording_for
+from reconstruct.output.scene_report import hypotheses_table, joint_region_lines
 from reconstruct.output.recording_case import _ground_extent, _log_obstacles, evidence_label, log_ground
 
 JOINT_RGBA = [255, 255, 255, 255]
@@ -45,21 +46,9 @@ def origin_text(summary: dict) -> str:
     o = summary.get("origin") or {}
     L = [f"**verdict**: {o.get('verdict', '')}", ""]
     if o.get("hypotheses"):
-        L += ["| grouping | log10 Bayes factor vs. independent | probability | area ×0.25 | ×4 |",
-              "|---|---|---|---|---|"]
-        for h in o["hypotheses"]:
-            bf = h["log10_bayes_factor_vs_independent"]
-            ps = h["prior_sensitivity"]
-            L.append(f"| {'; '.join(' + '.join(g) for g in h['groups'])} | {'—' if bf is None else f'{bf:.2f}'} | "
-                     f"{h['posterior_probability']:.3f} | {ps.get('area_x0.25', float('nan')):.3f} | "
-                     f"{ps.get('area_x4', float('nan')):.3f} |")
-        L.append("")
-    for jr in o.get("joint_regions", []):
-        ratios = ", ".join(f"{k} {v:.2f}" for k, v in jr["area_ratio_to_path"].items() if v is not None)
-        L.append(f"**joint {' + '.join(jr['paths'])}**: E {jr['position_m'][0]:.2f}, N {jr['position_m'][1]:.2f} m; "
-                 f"95 % region {jr['region']['area_m2']:.1f} m², 50 % {jr['region_50']['area_m2']:.1f} m² "
-                 f"(over each path's own 95 % region: {ratios})")
-        L.append("")
+        L += hypotheses_table(o) + [""]
+    for line in joint_region_lines(o):
+        L += [line, ""]
     if o.get("prior"):
         L.append(f"**prior**: {o['prior']['meaning']}; {o['prior']['groupings_prior']}")
     return "\n".join(L)

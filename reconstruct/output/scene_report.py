@@ -11,6 +11,31 @@ def _p(x) -> str:
     return "—" if x is None else (f"{x:.3f}" if x >= 0.001 else "< 0.001")
 
 
+def hypotheses_table(origin: dict) -> list[str]:
+    """The groupings with their Bayes factors and probabilities, and how they move with the prior's area (Markdown
+    rows): the report and the recording's origin panel show this one table."""
+    L = ["| grouping of the paths into shooter positions | log10 Bayes factor vs. independent | probability | "
+         "with the admissible area ×0.25 | ×4 |", "|---|---|---|---|---|"]
+    for h in origin["hypotheses"]:
+        g = "; ".join(" + ".join(x) for x in h["groups"])
+        bf = h["log10_bayes_factor_vs_independent"]
+        ps = h["prior_sensitivity"]
+        L.append(f"| {g} | {'—' if bf is None else f'{bf:.2f}'} | {_p(h['posterior_probability'])} | "
+                 f"{_p(ps.get('area_x0.25'))} | {_p(ps.get('area_x4'))} |")
+    return L
+
+
+def joint_region_lines(origin: dict) -> list[str]:
+    """One sentence per joint region of the best grouping: where, how large, and how much smaller than each path's."""
+    L = []
+    for jr in origin.get("joint_regions", []):
+        ratios = ", ".join(f"{k}: {v:.2f}" for k, v in jr["area_ratio_to_path"].items() if v is not None)
+        L.append(f"Joint position of {' + '.join(jr['paths'])}: around {_pos(jr['position_m'])}; 95 % region "
+                 f"{jr['region']['area_m2']:.1f} m² in {len(jr['region']['parts'])} part(s), 50 % region "
+                 f"{jr['region_50']['area_m2']:.1f} m² — its area over each path's own 95 % region: {ratios}.")
+    return L
+
+
 def _figures_section(links: dict[str, str]) -> list[str]:
     L = ["## Figures", "",
          "Drawn to scale from the solutions above: each path's evidence items, a few of its candidate paths and its "
@@ -36,26 +61,13 @@ def scene_markdown(scene, provenance: dict, figures: dict[str, str] | None = Non
     L.append(f"**{o.get('verdict', '')}.**")
     L.append("")
     if o.get("hypotheses"):
-        L.append("| grouping of the paths into shooter positions | log10 Bayes factor vs. independent | probability | "
-                 "with the admissible area ×0.25 | ×4 |")
-        L.append("|---|---|---|---|---|")
-        for h in o["hypotheses"]:
-            g = "; ".join(" + ".join(x) for x in h["groups"])
-            bf = h["log10_bayes_factor_vs_independent"]
-            ps = h["prior_sensitivity"]
-            L.append(f"| {g} | {'—' if bf is None else f'{bf:.2f}'} | {_p(h['posterior_probability'])} | "
-                     f"{_p(ps.get('area_x0.25'))} | {_p(ps.get('area_x4'))} |")
-        L.append("")
+        L += hypotheses_table(o) + [""]
         L.append(f"Prior: the shooter positions are {o['prior']['meaning']}; {o['prior']['groupings_prior']}. A Bayes "
                  "factor for a shared position grows in proportion to the admissible area (the prior's spread): the "
                  "last two columns show the probabilities had that area been four times smaller or larger.")
         L.append("")
-        for jr in o.get("joint_regions", []):
-            ratios = ", ".join(f"{k}: {v:.2f}" for k, v in jr["area_ratio_to_path"].items() if v is not None)
-            L.append(f"Joint position of {' + '.join(jr['paths'])}: around {_pos(jr['position_m'])}; 95 % region "
-                     f"{jr['region']['area_m2']:.1f} m² in {len(jr['region']['parts'])} part(s), 50 % region "
-                     f"{jr['region_50']['area_m2']:.1f} m² — its area over each path's own 95 % region: {ratios}.")
-            L.append("")
+        for line in joint_region_lines(o):
+            L += [line, ""]
         bad = [f["id"] for f in o.get("path_fit", []) if not f["fits_others"]]
         if bad and any(len(g) > 1 for g in o["best"]["groups"]):
             L.append(f"Path(s) {', '.join(bad)} fit no other path's position (probability of sharing one below 5 %).")
