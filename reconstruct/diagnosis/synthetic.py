@@ -74,6 +74,7 @@ class BulletTruth:
     mass_unit: str = "gr"
     wind_offset: np.ndarray | None = None   # (shots, 3) a wind of each shot's own (gusts; unlisted_effect_case)
     drag_scale: np.ndarray | None = None    # (shots,) a drag factor of each shot's own (another load)
+    temperature_offset: float = 0.0  # K: the true air is this much warmer than the session states
 
     def set_layered_wind(self, rng, *, tail=0.0, vertical=0.0, cross=0.0):
         self.wind = _layered_cross(cross, rng, tail=tail, vertical=vertical)
@@ -144,7 +145,7 @@ def hidden_effect_case(effect: str | None, rng: np.random.Generator, *, scenario
     if _truth_hook is not None:     # an effect outside the catalogue (unlisted_effect_case) changes the truth
         truth["values"].update(_truth_hook(tr, proj, rng))
     azimuth = tr.azimuth_deg
-    atm_true = StationAtmosphere(alt, tr.pressure, T, rh)
+    atm_true = StationAtmosphere(alt, tr.pressure, T + tr.temperature_offset, rh)
     S = n_shots
     mv_true = tr.mv_mean + rng.normal(0, 3.0, S)          # shot-to-shot spread
     mv_told = mv_true - (tr.mv_mean - mv_nom) + rng.normal(0, 0.3, S)   # chronograph, per shot
@@ -182,22 +183,42 @@ def hidden_effect_case(effect: str | None, rng: np.random.Generator, *, scenario
         sol0 = integrate(model, 0.0, y0, t_end, method="dopri5", rtol=1e-10, atol=1e-10, max_step=0.01, record=True)
         dz = sol.sample(0, [radar_t[-1]])[0, 2] - sol0.sample(0, [radar_t[-1]])[0, 2]
         truth["values"]["spin_drift"] = {"drift_m": float(dz), "at_t_s": float(radar_t[-1])}
-    t_off = tr.t_offset
-    for i in range(S):
-        ts, ys = sol.trajectory(i)
+    rows += measure_bullet_rows(sol.sample, sol.trajectory, S, boards, radar_t, sig_pos, tr.t_offset, tr.x_factor,
+                                rng)
+    doc = bullet_session_doc(f"hidden {'+'.join(hidden) or 'nothing'} ({scen})", tr, qes, mv_told, mv_nom, azimuth,
+                             told_atm, proj, None if (use_cd_table or tr.mass_unit != "gr") else bullet)
+    truth["qe_true"] = qes.tolist()
+    truth["jitter_mean_mrad"] = [float(np.mean(jit_v)) * 1e3, float(np.mean(jit_h)) * 1e3]
+    truth["mv_told_error_mean"] = float(np.mean(mv_told - mv_true + (tr.mv_mean - mv_nom)))
+    # what the truth flew (benchmarks/independent_sessions.py computes equivalent sizes from it)
+    truth["flight"] = {"mv": mv_true.tolist(), "qe": qe_true.tolist(), "az": az_t.tolist(), "azimuth_deg": azimuth,
+                       "air": [alt, tr.pressure, T + tr.temperature_offset, rh], "t_end": t_end}
+    return {"session": doc, "rows": rows, "truth": truth}
+
+
+def measure_bullet_rows(sample, trajectory, n_shots, boards, radar_t, sig_pos, t_off, x_factor, rng) -> list:
+    """Observation rows of ``n_shots`` true flights (what a range measures, with noise at the stated sigmas).
+
+    ``sample(i, times)`` gives shot i's states (rows x, y, z, vx, vy, vz, ...) at ``times``; ``trajectory(i)`` its
+    recorded (ts, ys). Boards at ``boards`` (m, written divided by ``x_factor``; None: none) give drop, drift and
+    time of flight; the radar at ``radar_t`` gives the speed and, with ``sig_pos``, the position. ``t_off`` shifts
+    every measured time (a clock offset). The truth generators of benchmarks/independent_sessions.py share it."""
+    rows = []
+    for i in range(n_shots):
+        ts, ys = trajectory(i)
         sid = str(i + 1)
         if boards is not None:
             tb = np.interp(boards, ys[:, 0], ts)
             for _ in range(4):
-                st = sol.sample(i, tb)
+                st = sample(i, tb)
                 tb = tb - (st[:, 0] - boards) / st[:, 3]
-            st = sol.sample(i, tb)
+            st = sample(i, tb)
             for k, X in enumerate(boards):
                 sy = 0.005 + 2e-4 * X
-                rows.append({"shot": sid, "x_m": X / tr.x_factor, "y_m": st[k, 1] + rng.normal(0, sy),
+                rows.append({"shot": sid, "x_m": X / x_factor, "y_m": st[k, 1] + rng.normal(0, sy),
                              "z_m": st[k, 2] + rng.normal(0, sy), "t_s": tb[k] + t_off + rng.normal(0, 0.001),
                              "at": "x"})
-        st = sol.sample(i, radar_t)
+        st = sample(i, radar_t)
         for k, t in enumerate(radar_t):
             v = float(np.linalg.norm(st[k, 3:6]))
             row = {"shot": sid, "t_s": t + t_off, "v_mps": v + rng.normal(0, 0.3 + 1e-3 * v)}
@@ -206,28 +227,32 @@ def hidden_effect_case(effect: str | None, rng: np.random.Generator, *, scenario
                             "z_m": st[k, 2] + rng.normal(0, sig_pos), "sigma_x_m": sig_pos, "sigma_y_m": sig_pos,
                             "sigma_z_m": sig_pos})
             rows.append(row)
+    return rows
+
+
+def bullet_session_doc(title, tr, qes, mv_told, mv_nom, azimuth, told_atm, proj, bullet=None) -> dict:
+    """The session (as TOML would parse it) of a bullet scenario: per-shot elevations and muzzle velocities as
+    written (in ``tr``'s units), the told atmosphere, and the bullets_db id ``bullet`` or, when None, the
+    projectile inline with the CD_308 table (mass in ``tr.mass_unit``)."""
     shots = []
-    for i in range(S):
+    for i in range(len(qes)):
         if tr.qe_unit != "deg":   # what the shooter wrote down: the true angles in the wrong unit
             q = qes[i] / ANGLE_UNITS[tr.qe_unit] / tr.qe_factor * 1
         else:
             q = math.degrees(qes[i])
         shots.append({"id": str(i + 1), "quadrant_elevation": f"{q:.5f} {tr.qe_unit}",
                       "muzzle_velocity": f"{mv_told[i]:.2f} {tr.mv_unit}"})
-    doc = {"title": f"hidden {'+'.join(hidden) or 'nothing'} ({scen})",
+    doc = {"title": title,
            "launch": {"muzzle_velocity": f"{mv_nom:.1f} {tr.mv_unit}", "azimuth": f"{azimuth:.1f} deg"},
            "atmosphere": told_atm, "shots": shots}
-    if use_cd_table or tr.mass_unit != "gr":
+    if bullet is None:
         mass = proj.mass / GRAIN
         doc["projectile"] = {"name": proj.name, "mass": f"{mass:.1f} {tr.mass_unit}",
                              "diameter": f"{proj.diameter / INCH:.3f} in", "cd_table": CD_308,
                              "length": f"{proj.length / INCH:.3f} in", "twist": f"{proj.twist / INCH:.2f} in"}
     else:
         doc["bullet"] = bullet
-    truth["qe_true"] = qes.tolist()
-    truth["jitter_mean_mrad"] = [float(np.mean(jit_v)) * 1e3, float(np.mean(jit_h)) * 1e3]
-    truth["mv_told_error_mean"] = float(np.mean(mv_told - mv_true + (tr.mv_mean - mv_nom)))
-    return {"session": doc, "rows": rows, "truth": truth}
+    return doc
 
 
 def _rocket_case(effect, rng, second=None) -> dict:
@@ -258,24 +283,7 @@ def _rocket_case(effect, rng, second=None) -> dict:
     y0 = st.initial_state()
     sol = integrate(model, 0.0, y0, 200.0, method="dopri5", rtol=1e-10, atol=1e-9, max_step=0.05, record=True,
                     events=[Event("ground", lambda t, y, i: y[:, 1], terminal=True, direction=-1)])
-    rows = []
-    for i in range(S):
-        sid = str(i + 1)
-        tb = np.array([0.5, 1.0, 1.5, 2.0, 2.3])
-        s = sol.sample(i, tb)
-        for k, t in enumerate(tb):
-            v = float(np.linalg.norm(s[k, 3:6]))
-            row = {"shot": sid, "t_s": t, "v_mps": v + rng.normal(0, 1.0), "sigma_v_mps": 1.0}
-            if t == 2.3:
-                row.update({"y_m": s[k, 1] + rng.normal(0, 2.0), "sigma_y_m": 2.0})
-            rows.append(row)
-        tt = np.arange(5.0, sol.t[i] - 2.0, 5.0)
-        s = sol.sample(i, tt)
-        for k, t in enumerate(tt):
-            rows.append({"shot": sid, "t_s": t, "x_m": s[k, 0] + rng.normal(0, 10), "y_m": s[k, 1] + rng.normal(0, 10),
-                         "sigma_x_m": 10.0, "sigma_y_m": 10.0})
-        gx = sol.events["ground"].y[i, 0]
-        rows.append({"shot": sid, "x_m": gx + rng.normal(0, 20.0), "y_m": 0.0, "at": "y_desc", "sigma_x_m": 20.0})
+    rows = measure_rocket_rows(sol.sample, sol.t, sol.events["ground"].y[:, 0], S, rng)
     shots = [{"id": str(i + 1), "quadrant_elevation": f"{elev_deg[i]:.1f} deg"} for i in range(S)]
     doc = {"title": f"hidden {'+'.join(hidden) or 'nothing'} (rocket proxy)", "projectile": proj_doc,
            "launch": {"muzzle_velocity": "26.7 m/s"}, "atmosphere": {"model": "standard"},
@@ -283,6 +291,31 @@ def _rocket_case(effect, rng, second=None) -> dict:
                      "boost_lift_coefficient": 0.005},
            "shots": shots}
     return {"session": doc, "rows": rows, "truth": truth}
+
+
+def measure_rocket_rows(sample, t_ground, x_ground, n_shots, rng) -> list:
+    """Observation rows of ``n_shots`` rocket flights: radar speeds in the boost (0.5-2.3 s, the burn-out height
+    too), tracked positions every 5 s until 2 s before the ground at ``t_ground[i]``, and the impact range
+    ``x_ground[i]``; ``sample(i, times)`` gives shot i's states. Shared with benchmarks/independent_sessions.py."""
+    rows = []
+    for i in range(n_shots):
+        sid = str(i + 1)
+        tb = np.array([0.5, 1.0, 1.5, 2.0, 2.3])
+        s = sample(i, tb)
+        for k, t in enumerate(tb):
+            v = float(np.linalg.norm(s[k, 3:6]))
+            row = {"shot": sid, "t_s": t, "v_mps": v + rng.normal(0, 1.0), "sigma_v_mps": 1.0}
+            if t == 2.3:
+                row.update({"y_m": s[k, 1] + rng.normal(0, 2.0), "sigma_y_m": 2.0})
+            rows.append(row)
+        tt = np.arange(5.0, t_ground[i] - 2.0, 5.0)
+        s = sample(i, tt)
+        for k, t in enumerate(tt):
+            rows.append({"shot": sid, "t_s": t, "x_m": s[k, 0] + rng.normal(0, 10), "y_m": s[k, 1] + rng.normal(0, 10),
+                         "sigma_x_m": 10.0, "sigma_y_m": 10.0})
+        gx = x_ground[i]
+        rows.append({"shot": sid, "x_m": gx + rng.normal(0, 20.0), "y_m": 0.0, "at": "y_desc", "sigma_x_m": 20.0})
+    return rows
 
 
 # ------------------------------------------------------------------------------------------------
