@@ -126,4 +126,6 @@ def test_wheel_contains_the_data(tmp_path):
         assert f"reconstruct/_examples/{rel.as_posix()}" in names
     assert "reconstruct/tui/app.tcss" in names and "reconstruct/data/drag_G7.csv" in names
     assert not any(n.startswith(("bullets_db/", "cases/")) for n in names)   # only inside the package
+    # the script that wrote the real-data sessions is a checkout tool, not an example a user copies out
+    assert not any(n.startswith("reconstruct/_examples/sessions/") and n.endswith(".py") for n in names)
     shutil.rmtree(tmp_path, ignore_errors=True)
