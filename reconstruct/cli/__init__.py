@@ -13,14 +13,13 @@ import io
 from pathlib import Path
 from typing import Optional
 
-import numpy as np
 import typer
-from rich.table import Table
 
 from reconstruct import __version__
 
 from reconstruct.cli import common as cli_common
 from reconstruct.errors import InputError
+from reconstruct.scaleout import SCHEDULER_HELP, WORKERS_HELP  # help texts only: dask loads when used
 from dataclasses import replace
 import importlib
 import os
@@ -35,8 +34,13 @@ app = typer.Typer(add_completion=True, no_args_is_help=True, rich_markup_mode=No
                   pretty_exceptions_enable=False,
                   help="Forensic exterior ballistics: simulate, reconstruct, diagnose.")
 
-out = cli_common.out
-err = cli_common.err
+
+
+def __getattr__(name: str):
+    """``out`` and ``err``: the shared consoles of cli.common, made on first use (Rich is not loaded for --help)."""
+    if name in ("out", "err"):
+        return getattr(cli_common, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def _fail(exc: Exception, code: int = 2, json_out: bool = False):
@@ -61,14 +65,15 @@ def _main_options(
 ):
     """Forensic exterior ballistics: simulate, reconstruct, diagnose."""
     cli_common.state["debug"] = debug
-    from reconstruct.projectiles import bullets  # deferred: heavy (the library and scipy load only for the command that runs)
-    bullets.configure(bullets_db or [])
+    if bullets_db or "reconstruct.projectiles.bullets" in sys.modules:  # else nothing to set or reset: not loaded yet
+        from reconstruct.projectiles import bullets  # deferred: heavy (the library and scipy load only for the command that runs)
+        bullets.configure(bullets_db or [])
 
 
 @app.command()
 def version():
     """Print the version."""
-    out.print(f"reconstruct {__version__}")
+    cli_common.out.print(f"reconstruct {__version__}")
 
 
 @app.command()
@@ -271,6 +276,9 @@ def _fmt(v, spec=".2f"):
 
 
 def _print_simulation(s, tr, result):
+    import numpy as np  # deferred: --help and the --json path need neither numpy here nor Rich's tables
+    from rich.table import Table
+    out = cli_common.out
     sm = tr.summary
     out.print(f"[bold]{s.projectile.name}[/] — {s.projectile.drag.label}")
     out.print(f"solver {s.model.solver} ({s.model.method}), {result['atmosphere']}, {result['wind']}")
@@ -307,19 +315,22 @@ def _print_simulation(s, tr, result):
 def validate(json_out: bool = typer.Option(False, "--json", help="print one JSON object (groups, provenance) on stdout"),
              only: Optional[str] = typer.Option(None, "--only", help="run one group, e.g. 'seed002-table4' "
                                                 "(an unknown name lists the groups)"),
-             no_diagnosis: bool = typer.Option(False, "--no-diagnosis", help="do not diagnose the tables we cannot reproduce")):
+             no_diagnosis: bool = typer.Option(False, "--no-diagnosis", help="do not diagnose the tables we cannot reproduce"),
+             workers: Optional[int] = typer.Option(None, "--workers", metavar="N", help=WORKERS_HELP),
+             scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS",
+                                                     help=SCHEDULER_HELP)):
     """Reproduce the seed papers' tables and print paper value, ours, and the difference."""
     from reconstruct.output import report  # deferred: heavy (the library and scipy load only for the command that runs)
     from reconstruct.validation.group import print_results  # deferred: heavy (the library and scipy load only for the command that runs)
     from reconstruct.validation.validate import run_all  # deferred: heavy (the library and scipy load only for the command that runs)
-    try:  # an unknown or empty --only, or a missing or damaged reference file (named)
-        results = run_all(only=only, progress=err, diagnose=not no_diagnosis)
+    try:  # an unknown or empty --only, a missing or damaged reference file (named), a bad --workers / --scheduler
+        results = run_all(only=only, progress=cli_common.err, diagnose=not no_diagnosis, workers=workers, scheduler=scheduler)
     except InputError as exc:
         _fail(exc, json_out=json_out)
     if json_out:
         print(report.dumps({"groups": [g.to_json() for g in results], "provenance": report.provenance()}))
         return
-    print_results(results, out)
+    print_results(results, cli_common.out)
 
 
 def _register_optional():

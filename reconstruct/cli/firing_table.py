@@ -6,14 +6,11 @@ from pathlib import Path
 from typing import Optional
 
 import typer
-from rich.markup import escape
-from rich.table import Table
 
 from reconstruct.cli import common as cli_common
 from reconstruct.errors import InputError
-
-out = cli_common.out
-err = cli_common.err
+from reconstruct.scaleout import SCHEDULER_HELP, WORKERS_HELP  # help texts only: dask loads when used
+from reconstruct.scaleout import check_options as check_scaleout
 
 
 def _fail(exc, json_out=False):
@@ -26,6 +23,8 @@ def firing_table(
     json_out: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
     csv_out: Optional[Path] = typer.Option(None, "--csv", help="write the table as CSV"),
     model_file: Optional[Path] = typer.Option(None, "--model-file", help="an extended model written by `diagnose --model-file-out`"),
+    workers: Optional[int] = typer.Option(None, "--workers", metavar="N", help=WORKERS_HELP),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS", help=SCHEDULER_HELP),
 ):
     """Firing table: range, time of flight, drift, apex, angle of fall, remaining velocity and unit corrections
     for a range of quadrant elevations."""
@@ -33,8 +32,10 @@ def firing_table(
     from reconstruct.output import report  # deferred: heavy (the library and scipy load only for the command that runs)
     from reconstruct.output.outputs import OutputSet  # deferred: heavy (the library and scipy load only for the command that runs)
 
+    out, err = cli_common.out, cli_common.err
     outs = OutputSet("firing-table")   # from here on every file read counts as an input no output may replace
     try:
+        check_scaleout(workers, scheduler)   # before any work: a bad --workers / --scheduler, or no dask installed
         shot, spec = ftmod.load_input(shot_file)
         ext_notes = []
         if model_file is not None:
@@ -52,9 +53,10 @@ def firing_table(
             with Progress(TextColumn("firing table"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
                           TimeElapsedColumn(), console=err, transient=True) as bar:
                 task = bar.add_task("ft", total=1.0)
-                table = ftmod.compute(shot, spec, progress=lambda f: bar.update(task, completed=f))
+                table = ftmod.compute(shot, spec, progress=lambda f: bar.update(task, completed=f),
+                                      workers=workers, scheduler=scheduler)
         else:
-            table = ftmod.compute(shot, spec)
+            table = ftmod.compute(shot, spec, workers=workers, scheduler=scheduler)
     except InputError as exc:
         outs.abort()
         _fail(exc, json_out)
@@ -85,6 +87,8 @@ def firing_table(
         return
     if outs.uses_stdout:   # `--csv -`: stdout holds the CSV alone
         return
+    from rich.markup import escape  # deferred: Rich's tables load only for the table output
+    from rich.table import Table
     elements = [("QE deg", "qe_deg", ".2f"), ("range m", "range_m", ".1f"), ("TOF s", "tof_s", ".2f"),
                 ("drift m", "drift_m", ".2f"), ("apex m", "apex_m", ".1f"), ("fall deg", "angle_of_fall_deg", ".2f"),
                 ("V rem m/s", "remaining_velocity_mps", ".1f")]

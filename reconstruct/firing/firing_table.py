@@ -9,7 +9,8 @@ The temperature correction follows firing-table practice: it is the effect of th
 (a scaled by sqrt((T0 + 1 K)/T0) at every height, T0 = the muzzle temperature); the density effect of a
 temperature change is in the density correction. All corrections are central finite differences (+/- one unit)
 and every trajectory of the table -- nominal and the ten perturbed ones per elevation -- is in ONE batched
-integrator call (a rocket: one call for the burn and one for the coast, each for the whole table).
+integrator call (a rocket: one call for the burn and one for the coast, each for the whole table); a table of more
+than ELEVATIONS_PER_BLOCK elevations flies in blocks of that many, one call each (on Dask: one task each).
 
 Solvers: point-mass for ordinary projectiles; the rocket 6-DOF (reconstruct/flight/solvers/six_dof.py) for a
 bullets_db rocket (kind = "rocket"). Seed 000's fitting factors (F_b, F_l, K as quadratics in elevation)
@@ -194,8 +195,20 @@ def _station_temperature(atm) -> float:
         return 288.15
 
 
-def compute(shot, spec: FiringTableSpec, progress=None) -> dict:
-    """The firing table: {"solver", "rows": [...], "notes", "perturbations"}; rows in SI with units in key names."""
+# elevations (x 11 trajectories) per batched call: one block for a table of up to this many rows; a larger table
+# flies block by block, in-process or as one task per block on Dask, so both give the same table
+ELEVATIONS_PER_BLOCK = 20
+
+
+def compute(shot, spec: FiringTableSpec, progress=None, workers: int | None = None,
+            scheduler: str | None = None) -> dict:
+    """The firing table: {"solver", "rows": [...], "notes", "perturbations"}; rows in SI with units in key names.
+
+    The trajectories fly in blocks of ELEVATIONS_PER_BLOCK elevations, one batched integrator call each: one after
+    the other in-process, or with ``workers`` (a local Dask cluster) or ``scheduler`` (an existing one) one task per
+    block (reconstruct.scaleout). The blocks are the same either way, so the table is too: the adaptive
+    integrator's last bits depend on a trajectory's place in its batch (measured: 3e-4 m on one perturbed range of
+    60 elevations in one call against blocks of 20)."""
     el = spec.elevations
     n_el = el.size
     T0 = _station_temperature(shot.atmosphere)
@@ -203,40 +216,23 @@ def compute(shot, spec: FiringTableSpec, progress=None) -> dict:
     dv, wind, dens, snd, B = _perturbed_inputs(n_el, mv, T0)
     qe = np.repeat(el, B)
     N = qe.size
-    rk = rocket_for_projectile(shot.projectile)
     notes = [spec.note] if spec.note else []
     f = spec.factors.at(qe) if spec.factors is not None else Factors(np.ones(N), np.ones(N), np.ones(N))
-    if rk is not None:
-        from reconstruct.flight.solvers.six_dof import rocket_environment, run_rocket_batch  # deferred: heavy (numba, compiled 6-DOF)
-        solver = "rocket-6dof"
-        res = run_rocket_batch(rk, rocket_environment(shot), qe, factors=f, launch_velocity=mv + dv,
-                               wind_offset=wind, density_scale=dens, sound_scale=snd, stop="level",
-                               t_max=shot.model.max_time, progress=progress)
-        lt, ly, ay = res["level_t"], res["level"], res["apex"]
-        vel = ly[:, 3:6]
+    step = ELEVATIONS_PER_BLOCK * B
+    blocks = [slice(a, min(a + step, N)) for a in range(0, N, step)]
+    tasks = [(shot, spec, qe[b], dv[b], wind[b], dens[b], snd[b],
+              Factors(*(np.asarray(v, float)[b] for v in (f.thrust, f.lift, f.drag)))) for b in blocks]
+    if workers is None and scheduler is None:
+        parts = [_fly(*task, progress=None if progress is None else
+                      (lambda x, j=j: progress((j + x) / len(tasks))))
+                 for j, task in enumerate(tasks)]
     else:
-        if shot.model.solver != "point-mass":
-            raise InputError(shot.source, "model.solver", "point-mass for a firing table of a projectile without a "
-                             "motor (rockets from bullets_db use the rocket 6-DOF)", shot.model.solver)
-        if spec.factors is not None and (spec.factors.thrust is not None or spec.factors.lift is not None):
-            raise InputError(shot.source, "fitting_factors.F_b" if spec.factors.thrust is not None else "fitting_factors.F_l",
-                             "only K (a drag factor) for a projectile without a motor", "given")
-        solver = "point-mass"
-        y0 = np.zeros((N, 6))
-        v0 = mv + dv
-        y0[:, 3] = v0 * np.cos(qe)
-        y0[:, 4] = v0 * np.sin(qe)
-        # the one point-mass derivative, the perturbations as its per-trajectory parameters
-        rhs = PointMass.in_environment(shot.projectile, Environment.of_shot(shot), wind_offset=wind, density_scale=dens,
-                                       sound_scale=snd, drag_scale=np.asarray(f.drag, float))
-        m = shot.model
-        events = [Event("apex", lambda t, y, i: y[:, 4], direction=-1),
-                  Event("level", lambda t, y, i: y[:, 1], terminal=True, direction=-1)]
-        sol = integrate(rhs, 0.0, y0, m.max_time, method=m.method, dt=m.dt, rtol=m.rtol, atol=m.atol,
-                        max_step=m.max_step, events=events, progress=progress)
-        lt, ly = sol.events["level"].t, sol.events["level"].y
-        ay = sol.events["apex"].y
-        vel = ly[:, 3:6]
+        from reconstruct.scaleout import map_tasks
+        report = None if progress is None else (lambda k, total: progress(k / total))
+        parts = map_tasks(_fly_task, tasks, workers=workers, scheduler=scheduler, progress=report)
+    solver = parts[0][0]
+    lt, ly, ay = (np.concatenate([p[j] for p in parts]) for j in (1, 2, 3))
+    vel = ly[:, 3:6]
     X = ly[:, 0].reshape(n_el, B)
     Z = ly[:, 2].reshape(n_el, B)
     TT = lt.reshape(n_el, B)
@@ -269,7 +265,50 @@ def compute(shot, spec: FiringTableSpec, progress=None) -> dict:
             "conventions": {"range": "to the level point (the launcher's height)", "drift": "+z, right of the line of fire",
                             "angle_of_fall": "below the horizontal, positive",
                             "air_temperature": f"speed of sound scaled by sqrt((T0 + 1 K)/T0), T0 = {T0:.2f} K; density unchanged",
-                            "differences": "central, +/- one unit, all trajectories in one batched integrator call"}}
+                            "differences": "central, +/- one unit, all trajectories in one batched integrator call"
+                            if len(blocks) == 1 else "central, +/- one unit, the trajectories in batched integrator "
+                            f"calls of {ELEVATIONS_PER_BLOCK} elevations each"}}
+
+
+def _fly(shot, spec, qe, dv, wind, dens, snd, f, progress=None):
+    """(solver, level time, level state, apex state) of the trajectories at elevations ``qe`` with the
+    perturbations (dv, wind, dens, snd) and fitting factors ``f``, one batched call."""
+    N = qe.size
+    mv = shot.launch.muzzle_velocity
+    rk = rocket_for_projectile(shot.projectile)
+    if rk is not None:
+        from reconstruct.flight.solvers.six_dof import rocket_environment, run_rocket_batch  # deferred: heavy (numba, compiled 6-DOF)
+        solver = "rocket-6dof"
+        res = run_rocket_batch(rk, rocket_environment(shot), qe, factors=f, launch_velocity=mv + dv,
+                               wind_offset=wind, density_scale=dens, sound_scale=snd, stop="level",
+                               t_max=shot.model.max_time, progress=progress)
+        return solver, res["level_t"], res["level"], res["apex"]
+    else:
+        if shot.model.solver != "point-mass":
+            raise InputError(shot.source, "model.solver", "point-mass for a firing table of a projectile without a "
+                             "motor (rockets from bullets_db use the rocket 6-DOF)", shot.model.solver)
+        if spec.factors is not None and (spec.factors.thrust is not None or spec.factors.lift is not None):
+            raise InputError(shot.source, "fitting_factors.F_b" if spec.factors.thrust is not None else "fitting_factors.F_l",
+                             "only K (a drag factor) for a projectile without a motor", "given")
+        solver = "point-mass"
+        y0 = np.zeros((N, 6))
+        v0 = mv + dv
+        y0[:, 3] = v0 * np.cos(qe)
+        y0[:, 4] = v0 * np.sin(qe)
+        # the one point-mass derivative, the perturbations as its per-trajectory parameters
+        rhs = PointMass.in_environment(shot.projectile, Environment.of_shot(shot), wind_offset=wind, density_scale=dens,
+                                       sound_scale=snd, drag_scale=np.asarray(f.drag, float))
+        m = shot.model
+        events = [Event("apex", lambda t, y, i: y[:, 4], direction=-1),
+                  Event("level", lambda t, y, i: y[:, 1], terminal=True, direction=-1)]
+        sol = integrate(rhs, 0.0, y0, m.max_time, method=m.method, dt=m.dt, rtol=m.rtol, atol=m.atol,
+                        max_step=m.max_step, events=events, progress=progress)
+        return solver, sol.events["level"].t, sol.events["level"].y, sol.events["apex"].y
+
+
+def _fly_task(task):
+    """One block of elevations of a firing table on Dask (see compute)."""
+    return _fly(*task)
 
 
 CSV_COLUMNS = ("qe_deg", "range_m", "tof_s", "drift_m", "apex_m", "angle_of_fall_deg", "remaining_velocity_mps",

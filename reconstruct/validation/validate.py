@@ -7,6 +7,7 @@ Inputs are never tuned to hit a number: every assumption is written in the group
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import replace
 from pathlib import Path
@@ -205,25 +206,38 @@ def check_group(only: str | None) -> list[str]:
     return [only]
 
 
-def run_all(only: str | None = None, progress=None, diagnose: bool = True) -> list[Group]:
+def run_all(only: str | None = None, progress=None, diagnose: bool = True, workers: int | None = None,
+            scheduler: str | None = None) -> list[Group]:
     """Every group (or one); a group with rows it cannot reproduce goes to the diagnosis, which names the cause
     (``Group.diagnosis``). `Group.to_json()` gives the documented `validate --json` objects.
 
+    The groups are independent: in-process one after the other by default, on Dask with ``workers`` (a local
+    cluster) or ``scheduler`` (an existing one), in the same order and with the same results (reconstruct.scaleout).
+
     Raises InputError for an unknown group and for a missing or damaged reference file (naming the file)."""
+    from reconstruct.scaleout import map_tasks  # the in-process path imports no dask
     names = check_group(only)
-    out = []
-    for n in names:
+    if workers is None and scheduler is None:
+        return map_tasks(functools.partial(run_group, progress=progress, diagnose=diagnose), names, progress=None)
+    done = None if progress is None else (
+        lambda k, total: progress.print(f"[dim]validated {k}/{total} groups …[/]", highlight=False))
+    # a console does not travel to a worker: the workers run quietly, this process counts the groups done
+    return map_tasks(functools.partial(run_group, diagnose=diagnose), names, workers=workers, scheduler=scheduler,
+                     progress=done)
+
+
+def run_group(name: str, progress=None, diagnose: bool = True) -> Group:
+    """One group (a name of GROUPS), diagnosed when it has rows it cannot reproduce (see run_all)."""
+    if progress is not None:
+        progress.print(f"[dim]validating {name} …[/]", highlight=False)
+    try:
+        g = GROUPS[name]()
+    except OSError as exc:  # a data file a group reads, other than those read through read_reference
+        raise InputError(exc.filename or f"reference data of group {name}", "(file)", "a readable reference file",
+                         exc.strerror or str(exc)) from None
+    diagnosis = None
+    if diagnose and g.reproduced < g.compared:
         if progress is not None:
-            progress.print(f"[dim]validating {n} …[/]", highlight=False)
-        try:
-            g = GROUPS[n]()
-        except OSError as exc:  # a data file a group reads, other than those read through read_reference
-            raise InputError(exc.filename or f"reference data of group {n}", "(file)", "a readable reference file",
-                             exc.strerror or str(exc)) from None
-        diagnosis = None
-        if diagnose and g.reproduced < g.compared:
-            if progress is not None:
-                progress.print(f"[dim]  {g.compared - g.reproduced} rows not reproduced: diagnosing …[/]", highlight=False)
-            diagnosis = validation_seeds.diagnose_group(n)
-        out.append(replace(g, diagnosis=diagnosis))  # a copy: the seed groups are cached across calls
-    return out
+            progress.print(f"[dim]  {g.compared - g.reproduced} rows not reproduced: diagnosing …[/]", highlight=False)
+        diagnosis = validation_seeds.diagnose_group(name)
+    return replace(g, diagnosis=diagnosis)  # a copy: the seed groups are cached across calls
