@@ -72,99 +72,33 @@ def _compiled_eligible(shot: Shot) -> bool:
             and shot.projectile.drag.cd_alpha2 == 0.0)
 
 
-def _hermite_eval(T, Y, F, seg, theta):
-    """States at theta in [0, 1] of the recorded RK4 segments ``seg`` (cubic Hermite, as the integrator)."""
-    h = (T[seg + 1] - T[seg])[:, None]
-    th = theta[:, None]
-    return ((2 * th**3 - 3 * th**2 + 1) * Y[seg] + (th**3 - 2 * th**2 + th) * h * F[seg]
-            + (-2 * th**3 + 3 * th**2) * Y[seg + 1] + (th**3 - th**2) * h * F[seg + 1])
-
-
-def _hermite_root(T, Y, F, seg, comp, target):
-    """theta where component ``comp`` of the Hermite segment equals ``target`` (vectorised Newton)."""
-    h = T[seg + 1] - T[seg]
-    y0, y1 = Y[seg, comp], Y[seg + 1, comp]
-    f0, f1 = F[seg, comp] * h, F[seg + 1, comp] * h
-    # the cubic a th^3 + b th^2 + c th + d in power form: fewer operations per Newton step
-    a3 = 2 * y0 + f0 - 2 * y1 + f1
-    b2 = -3 * y0 - 2 * f0 + 3 * y1 - f1
-    c1 = f0
-    d0 = y0 - target
-    th = np.clip(np.where(y1 != y0, (target - y0) / np.where(y1 != y0, y1 - y0, 1.0), 0.5), 0.0, 1.0)
-    for _ in range(12):
-        step = (((a3 * th + b2) * th + c1) * th + d0) / np.where((der := (3 * a3 * th + 2 * b2) * th + c1) != 0, der, 1e-300)
-        th = np.clip(th - step, 0.0, 1.0)
-        if np.all(np.abs(step) < 1e-14):
-            break
-    return th
-
-
-def _first_crossing(g_prev, g_next, falling=True):
-    idx = np.nonzero((g_prev > 0) & (g_next <= 0) if falling else (g_prev < 0) & (g_next >= 0))[0]
-    return int(idx[0]) if idx.size else None
-
-
 def _simulate_compiled(shot: Shot) -> Trajectory:
+    """The RK4 path, its events (level, apex, ground, end of range), the output points and their Mach numbers in one
+    compiled call (point_mass_fast.shot_path); here only the summary and the account of the requests."""
     m = shot.model
     w = shot.wind
     extent = requested_extent(shot)
-    max_range = np.inf if extent is None else extent
-    y0 = muzzle_state(shot.launch.muzzle_velocity, shot.launch.quadrant_elevation)[0]
-    h = end_depth(shot)
-    T, Y = fast.path(shot.projectile, shot.atmosphere, y0, dt=m.dt, t_max=m.max_time, x_max=max_range,
-                     y_floor=-h, wind=(w.tail, w.vertical, w.cross), gravity=m.gravity)
-    model = PointMass.in_environment(shot.projectile, Environment.of_shot(shot))   # no latitude: see _compiled_eligible
-    n = T.size
-    zeros = np.zeros(n, dtype=int)
-    F = model(T, Y, zeros)
-    if np.any(np.diff(Y[:, 0]) <= 0):  # the path turned back (a headwind stronger than the bullet): no shortcut
-        return simulate(replace_model(shot, method="dopri5"))
-
-    def event(comp, target, falling=True):
-        g = Y[:, comp] - target
-        i = _first_crossing(g[:-1], g[1:], falling)
-        if i is None:
-            return None
-        th = _hermite_root(T, Y, F, np.array([i]), comp, np.array([target]))
-        return float(T[i] + th[0] * (T[i + 1] - T[i])), _hermite_eval(T, Y, F, np.array([i]), th)[0]
-
-    level, apex = event(1, 0.0), event(4, 0.0)
-    ground = event(1, -h)
-    far = event(0, max_range, falling=False) if np.isfinite(max_range) else None
-    ends = [e for e in (ground, far) if e is not None]
-    status_note = None
-    if ends:
-        t_end, y_end = min(ends, key=lambda e: e[0])
-    else:
-        t_end, y_end = float(T[-1]), Y[-1]
-        status_note = f"stopped at max_time {m.max_time:g} s"
-    if level is not None and level[0] > t_end + 1e-12:
-        level = None
-    if apex is not None and apex[0] > t_end + 1e-12:
-        apex = None
-
-    # output points, as output_times does for the integrator's dense output
-    keep = T < t_end
-    if m.ranges or m.step_range:
-        xs = np.array([r for r in m.ranges if r <= y_end[0] + 1e-9]) if m.ranges else np.arange(0.0, y_end[0] + 1e-9, m.step_range)
-        seg = np.clip(np.searchsorted(Y[:, 0], xs, side="right") - 1, 0, n - 2)
-        th = _hermite_root(T, Y, F, seg, 0, xs)
-        times = T[seg] + th * (T[seg + 1] - T[seg])
-        states = _hermite_eval(T, Y, F, seg, th)
-        if m.step_range and (times.size == 0 or times[-1] < t_end - 1e-12):
-            times, states = np.append(times, t_end), np.vstack([states, y_end])
+    if m.ranges:
+        mode, xs, step = fast.OUT_RANGES, m.ranges, 0.0
+    elif m.step_range:
+        mode, xs, step = fast.OUT_STEP_RANGE, (), m.step_range
     elif m.step_time:
-        times = np.append(np.arange(0.0, t_end, m.step_time), t_end)
-        seg = np.clip(np.searchsorted(T, times, side="right") - 1, 0, n - 2)
-        th = np.clip((times - T[seg]) / (T[seg + 1] - T[seg]), 0.0, 1.0)
-        states = _hermite_eval(T, Y, F, seg, th)
+        mode, xs, step = fast.OUT_STEP_TIME, (), m.step_time
     else:
-        times, states = np.append(T[keep], t_end), np.vstack([Y[keep], y_end])
-    mach = model.mach(states, np.zeros(times.size, dtype=int))
-    summary = summarize(level, apex, t_end, y_end)
-    tr = Trajectory(times, states[:, 0:3], states[:, 3:6], mach, summary, "point-mass")
-    if status_note:
-        tr.notes.append(status_note)
+        mode, xs, step = fast.OUT_STEPS, (), 0.0
+    y0 = muzzle_state(shot.launch.muzzle_velocity, shot.launch.quadrant_elevation)[0]
+    r = fast.shot_path(shot.projectile, shot.atmosphere, y0, dt=m.dt, t_max=m.max_time,
+                       x_max=np.inf if extent is None else extent, y_floor=-end_depth(shot), mode=mode, xs=xs,
+                       step=step, wind=(w.tail, w.vertical, w.cross), gravity=m.gravity)
+    if r.status == 2:  # the path turned back (a headwind stronger than the bullet): no shortcut
+        return simulate(replace_model(shot, method="dopri5"))
+    ev = r.events
+    level = None if np.isnan(ev[fast.EV_LEVEL, 0]) else (float(ev[fast.EV_LEVEL, 0]), ev[fast.EV_LEVEL, 1:])
+    apex = None if np.isnan(ev[fast.EV_APEX, 0]) else (float(ev[fast.EV_APEX, 0]), ev[fast.EV_APEX, 1:])
+    summary = summarize(level, apex, float(r.end[0]), r.end[1:])
+    tr = Trajectory(r.t, r.y[:, 0:3], r.y[:, 3:6], r.mach, summary, "point-mass")
+    if r.status == 1:
+        tr.notes.append(f"stopped at max_time {m.max_time:g} s")
     return account_for_requests(shot, tr)
 
 

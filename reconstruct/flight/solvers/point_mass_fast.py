@@ -60,7 +60,7 @@ def _acceleration_py(height, vx, vy, vz, wx, wy, wz, g, k0, alt0, cd_grid, rho_t
 
 
 if _nb is not None:
-    _acceleration = _nb.njit(inline="always", error_model="numpy")(_acceleration_py)
+    _acceleration = _nb.njit(cache=True, inline="always", error_model="numpy")(_acceleration_py)
 else:  # pragma: no cover
     _acceleration = _acceleration_py
 
@@ -273,61 +273,314 @@ def crossings(projectile, atmosphere, y0: np.ndarray, stations, *, dt: float = 0
     return out_t, out_y
 
 
-def _path_kernel_py(y0, dt, t_max, x_max, y_floor, cd_grid, rho_tab, a_tab, alt0, k0, wind, g, out):
-    """One trajectory, every RK4 step recorded in ``out`` (n_max, 6); returns the number of rows written.
+def _rk4_step_py(x0, x1, x2, x3, x4, x5, dt, wx, wy, wz, g, k0, alt0, cd_grid, rho_tab, a_tab):
+    """One classical RK4 step of one state, in registers: the new state (6 values). The stages' sums are written as
+    the block kernel's loop writes them (y + w K, then y + dt/6 (K1 + 2 K2 + 2 K3 + K4)), so the same numbers come
+    out of every kernel that steps with it."""
+    w = 0.5 * dt
+    a3, a4, a5 = _acceleration(x1, x3, x4, x5, wx, wy, wz, g, k0, alt0, cd_grid, rho_tab, a_tab)
+    p3, p4, p5 = x3 + w * a3, x4 + w * a4, x5 + w * a5          # stage 2: velocity = position derivative
+    b3, b4, b5 = _acceleration(x1 + w * x4, p3, p4, p5, wx, wy, wz, g, k0, alt0, cd_grid, rho_tab, a_tab)
+    q3, q4, q5 = x3 + w * b3, x4 + w * b4, x5 + w * b5
+    c3, c4, c5 = _acceleration(x1 + w * p4, q3, q4, q5, wx, wy, wz, g, k0, alt0, cd_grid, rho_tab, a_tab)
+    r3, r4, r5 = x3 + dt * c3, x4 + dt * c4, x5 + dt * c5
+    d3, d4, d5 = _acceleration(x1 + dt * q4, r3, r4, r5, wx, wy, wz, g, k0, alt0, cd_grid, rho_tab, a_tab)
+    s = dt / 6.0
+    return (x0 + s * (x3 + 2.0 * p3 + 2.0 * q3 + r3), x1 + s * (x4 + 2.0 * p4 + 2.0 * q4 + r4),
+            x2 + s * (x5 + 2.0 * p5 + 2.0 * q5 + r5), x3 + s * (a3 + 2.0 * b3 + 2.0 * c3 + d3),
+            x4 + s * (a4 + 2.0 * b4 + 2.0 * c4 + d4), x5 + s * (a5 + 2.0 * b5 + 2.0 * c5 + d5))
 
-    The derivative is the block kernel's (_acceleration, inlined).
 
-    Stops after the first step that ends below ``y_floor``, beyond ``x_max`` or past ``t_max``.
-    """
-    n_max = out.shape[0]
-    y = np.empty(6)
-    tmp = np.empty(6)
-    K = np.empty((4, 6))
-    for c in range(6):
-        y[c] = y0[c]
-        out[0, c] = y0[c]
+def _steps_py(y0, dt, n_max, t_max, x_max, y_floor, cd_grid, rho_tab, a_tab, alt0, k0, wind, g):
+    """One trajectory, every RK4 step recorded: (states (n, 6), n). Stops after the first step that ends below
+    ``y_floor``, beyond ``x_max`` or past ``t_max``, or at ``n_max`` rows. The record grows by doubling."""
+    out = np.empty((min(n_max, 1024), 6))
+    x0, x1, x2, x3, x4, x5 = y0[0], y0[1], y0[2], y0[3], y0[4], y0[5]
+    wx, wy, wz = wind[0], wind[1], wind[2]
+    out[0, 0], out[0, 1], out[0, 2], out[0, 3], out[0, 4], out[0, 5] = x0, x1, x2, x3, x4, x5
     n = 1
     t = 0.0
     while n < n_max:
-        for stage in range(4):
-            if stage == 0:
-                for c in range(6):
-                    tmp[c] = y[c]
-            else:
-                w = 0.5 * dt if stage < 3 else dt
-                for c in range(6):
-                    tmp[c] = y[c] + w * K[stage - 1, c]
-            K[stage, 0] = tmp[3]
-            K[stage, 1] = tmp[4]
-            K[stage, 2] = tmp[5]
-            K[stage, 3], K[stage, 4], K[stage, 5] = _acceleration(tmp[1], tmp[3], tmp[4], tmp[5], wind[0], wind[1],
-                                                                  wind[2], g, k0, alt0, cd_grid, rho_tab, a_tab)
-        for c in range(6):
-            y[c] = y[c] + dt / 6.0 * (K[0, c] + 2.0 * K[1, c] + 2.0 * K[2, c] + K[3, c])
-            out[n, c] = y[c]
+        x0, x1, x2, x3, x4, x5 = _rk4_step(x0, x1, x2, x3, x4, x5, dt, wx, wy, wz, g, k0, alt0, cd_grid, rho_tab,
+                                           a_tab)
+        if n == out.shape[0]:
+            grown = np.empty((min(n_max, 2 * n), 6))
+            grown[:n] = out
+            out = grown
+        out[n, 0], out[n, 1], out[n, 2], out[n, 3], out[n, 4], out[n, 5] = x0, x1, x2, x3, x4, x5
         n += 1
         t += dt
-        if y[1] < y_floor or y[0] >= x_max or t >= t_max:
+        if x1 < y_floor or x0 >= x_max or t >= t_max:
             break
-    return n
+    return out, n
+
+
+def _path_kernel_py(y0, dt, n_max, t_max, x_max, y_floor, cd_grid, rho_tab, a_tab, alt0, k0, wind, g):
+    out, n = _steps(y0, dt, n_max, t_max, x_max, y_floor, cd_grid, rho_tab, a_tab, alt0, k0, wind, g)
+    return out[:n].copy()
 
 
 if _nb is not None:
+    _rk4_step = _nb.njit(cache=True, inline="always", error_model="numpy")(_rk4_step_py)
+    _steps = _nb.njit(cache=True, inline="always", error_model="numpy")(_steps_py)
     _path_kernel = _nb.njit(cache=True, nogil=True, error_model="numpy")(_path_kernel_py)
 else:  # pragma: no cover
-    _path_kernel = _path_kernel_py
+    _rk4_step, _steps, _path_kernel = _rk4_step_py, _steps_py, _path_kernel_py
+
+
+def _n_max(dt: float, t_max: float) -> int:
+    return int(min(t_max / dt, 5e6)) + 2
 
 
 def path(projectile, atmosphere, y0, *, dt: float, t_max: float, x_max: float, y_floor: float,
          wind=(0.0, 0.0, 0.0), gravity: float = G0):
-    """(t (n,), states (n, 6)) of one trajectory at every RK4 step, compiled; see _path_kernel_py."""
+    """(t (n,), states (n, 6)) of one trajectory at every RK4 step, compiled; see _steps_py."""
     cd, rho_tab, a_tab, alt0, k0 = _tabled(projectile, atmosphere)
-    n_max = int(min(t_max / dt, 5e6)) + 2
-    out = np.empty((n_max, 6))
-    n = _path_kernel(np.asarray(y0, float).ravel(), float(dt), float(t_max), float(x_max), float(y_floor), cd,
-                     rho_tab, a_tab, alt0, k0, np.asarray(wind, float), float(gravity), out)
-    return np.arange(n) * dt, out[:n].copy()
+    Y = _path_kernel(np.asarray(y0, float).ravel(), float(dt), _n_max(dt, t_max), float(t_max), float(x_max),
+                     float(y_floor), cd, rho_tab, a_tab, alt0, k0, np.asarray(wind, float), float(gravity))
+    return np.arange(Y.shape[0]) * dt, Y
+
+
+# ---- one shot's path with its events and output points (reconstruct.flight.simulate's compiled path) ---------------
+# The recorded steps are read as simulate's numpy post-processing read them: the first crossing of each event between
+# two recorded steps, located by Newton on the step's cubic Hermite (derivatives at both ends: the end one is the next
+# step's first stage), the output points on the same Hermites. Only the order of a few sums differs from the numpy
+# version (ulps); tests/test_simulate_compiled.py holds it against the numpy integrator.
+
+OUT_RANGES, OUT_STEP_RANGE, OUT_STEP_TIME, OUT_STEPS = 0, 1, 2, 3
+EV_LEVEL, EV_APEX, EV_GROUND, EV_FAR = 0, 1, 2, 3
+
+
+def _slope_py(Y, i, wind, g, k0, alt0, cd_grid, rho_tab, a_tab, out):
+    """dy/dt at recorded row ``i`` into ``out`` (6,)."""
+    out[0], out[1], out[2] = Y[i, 3], Y[i, 4], Y[i, 5]
+    out[3], out[4], out[5] = _acceleration(Y[i, 1], Y[i, 3], Y[i, 4], Y[i, 5], wind[0], wind[1], wind[2], g, k0, alt0,
+                                           cd_grid, rho_tab, a_tab)
+
+
+def _hermite_roots_py(Y, seg, comp, target, dt, wind, g, k0, alt0, cd_grid, rho_tab, a_tab):
+    """theta in [0, 1] where component ``comp`` of each segment's Hermite equals ``target`` (per point): Newton in
+    power form from the chord's root, every point stepped until all steps are below 1e-14 (at most 12)."""
+    m = seg.shape[0]
+    A = np.empty(m)
+    B = np.empty(m)
+    C = np.empty(m)
+    D = np.empty(m)
+    th = np.empty(m)
+    f0 = np.empty(6)
+    f1 = np.empty(6)
+    for j in range(m):
+        i = seg[j]
+        h = (i + 1) * dt - i * dt
+        _slope(Y, i, wind, g, k0, alt0, cd_grid, rho_tab, a_tab, f0)
+        _slope(Y, i + 1, wind, g, k0, alt0, cd_grid, rho_tab, a_tab, f1)
+        y0, y1 = Y[i, comp], Y[i + 1, comp]
+        d0, d1 = f0[comp] * h, f1[comp] * h
+        A[j] = 2 * y0 + d0 - 2 * y1 + d1
+        B[j] = -3 * y0 - 2 * d0 + 3 * y1 - d1
+        C[j] = d0
+        D[j] = y0 - target[j]
+        th[j] = min(max((target[j] - y0) / (y1 - y0) if y1 != y0 else 0.5, 0.0), 1.0)
+    for _ in range(12):
+        done = True
+        for j in range(m):
+            der = (3 * A[j] * th[j] + 2 * B[j]) * th[j] + C[j]
+            step = (((A[j] * th[j] + B[j]) * th[j] + C[j]) * th[j] + D[j]) / (der if der != 0 else 1e-300)
+            th[j] = min(max(th[j] - step, 0.0), 1.0)
+            if not abs(step) < 1e-14:
+                done = False
+        if done:
+            break
+    return th
+
+
+def _hermite_at_py(Y, i, th, dt, wind, g, k0, alt0, cd_grid, rho_tab, a_tab, out):
+    """State at theta ``th`` of the Hermite of recorded segment ``i`` into ``out`` (6,)."""
+    f0 = np.empty(6)
+    f1 = np.empty(6)
+    _slope(Y, i, wind, g, k0, alt0, cd_grid, rho_tab, a_tab, f0)
+    _slope(Y, i + 1, wind, g, k0, alt0, cd_grid, rho_tab, a_tab, f1)
+    h = (i + 1) * dt - i * dt
+    t2 = th * th
+    t3 = th ** 3.0
+    h00 = 2 * t3 - 3 * t2 + 1
+    h10 = t3 - 2 * t2 + th
+    h01 = -2 * t3 + 3 * t2
+    h11 = t3 - t2
+    for c in range(6):
+        out[c] = h00 * Y[i, c] + h10 * h * f0[c] + h01 * Y[i + 1, c] + h11 * h * f1[c]
+
+
+def _first_crossing_py(Y, n, comp, target, falling):
+    for i in range(n - 1):
+        g0 = Y[i, comp] - target
+        g1 = Y[i + 1, comp] - target
+        if (g0 > 0 and g1 <= 0) if falling else (g0 < 0 and g1 >= 0):
+            return i
+    return -1
+
+
+def _searchsorted_right_py(a, n, x):
+    """numpy.searchsorted(a[:n], x, side="right") for an increasing a."""
+    lo, hi = 0, n
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if x < a[mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
+
+
+def _shot_kernel_py(y0, dt, n_max, t_max, x_max, y_floor, cd_grid, rho_tab, a_tab, alt0, k0, wind, g, mode, xs,
+                    step):
+    """One shot: its steps, events and output points. Returns (status, times (m,), states (m, 6), mach (m,),
+    events (4, 7): t (NaN if none) and state of level, apex, ground, far, end (7,): t and state where the path ended).
+    status: 0 ended at the ground or x_max, 1 stopped at t_max / the row limit, 2 x turned back (nothing else
+    computed: simulate then uses the adaptive integrator)."""
+    Y, n = _steps(y0, dt, n_max, t_max, x_max, y_floor, cd_grid, rho_tab, a_tab, alt0, k0, wind, g)
+    events = np.full((4, 7), np.nan)
+    end = np.empty(7)
+    for i in range(n - 1):
+        if Y[i + 1, 0] - Y[i, 0] <= 0:
+            return 2, np.empty(0), np.empty((0, 6)), np.empty(0), events, end
+    st = np.empty(6)
+    one = np.empty(1, np.int64)
+    tg = np.empty(1)
+    for e in range(4):
+        comp, target, falling = ((1, 0.0, True), (4, 0.0, True), (1, y_floor, True), (0, x_max, False))[e]
+        if e == EV_FAR and not np.isfinite(x_max):
+            continue
+        i = _first_crossing(Y, n, comp, target, falling)
+        if i < 0:
+            continue
+        one[0] = i
+        tg[0] = target
+        th = _hermite_roots(Y, one, comp, tg, dt, wind, g, k0, alt0, cd_grid, rho_tab, a_tab)[0]
+        _hermite_at(Y, i, th, dt, wind, g, k0, alt0, cd_grid, rho_tab, a_tab, st)
+        events[e, 0] = i * dt + th * ((i + 1) * dt - i * dt)
+        for c in range(6):
+            events[e, 1 + c] = st[c]
+    status = 0
+    ground, far = events[EV_GROUND], events[EV_FAR]
+    if not np.isnan(ground[0]) and (np.isnan(far[0]) or ground[0] <= far[0]):
+        end[:] = ground
+    elif not np.isnan(far[0]):
+        end[:] = far
+    else:
+        status = 1
+        end[0] = (n - 1) * dt
+        for c in range(6):
+            end[1 + c] = Y[n - 1, c]
+    t_end = end[0]
+    for e in (EV_LEVEL, EV_APEX):
+        if events[e, 0] > t_end + 1e-12:
+            events[e, :] = np.nan
+    # output points, as simulate's numpy version (and shot_path.output_times for the integrator) chooses them
+    if mode == OUT_RANGES or mode == OUT_STEP_RANGE:
+        if mode == OUT_RANGES:
+            keep = 0
+            for r in xs:
+                if r <= end[1] + 1e-9:
+                    keep += 1
+            X = np.empty(keep)
+            keep = 0
+            for r in xs:
+                if r <= end[1] + 1e-9:
+                    X[keep] = r
+                    keep += 1
+        else:
+            X = np.arange(0.0, end[1] + 1e-9, step)
+        m = X.shape[0]
+        seg = np.empty(m, np.int64)
+        for j in range(m):
+            seg[j] = min(max(_searchsorted_right(Y[:, 0], n, X[j]) - 1, 0), n - 2)
+        th = _hermite_roots(Y, seg, 0, X, dt, wind, g, k0, alt0, cd_grid, rho_tab, a_tab)
+        extra = mode == OUT_STEP_RANGE and (m == 0 or seg[m - 1] * dt + th[m - 1] * ((seg[m - 1] + 1) * dt - seg[m - 1] * dt) < t_end - 1e-12)
+        times = np.empty(m + 1 if extra else m)
+        states = np.empty((times.shape[0], 6))
+        for j in range(m):
+            i = seg[j]
+            times[j] = i * dt + th[j] * ((i + 1) * dt - i * dt)
+            _hermite_at(Y, i, th[j], dt, wind, g, k0, alt0, cd_grid, rho_tab, a_tab, states[j])
+    elif mode == OUT_STEP_TIME:
+        base = np.arange(0.0, t_end, step)
+        m = base.shape[0]
+        times = np.empty(m + 1)
+        times[:m] = base
+        times[m] = t_end
+        states = np.empty((m + 1, 6))
+        T = np.arange(n) * dt
+        for j in range(m + 1):
+            i = min(max(_searchsorted_right(T, n, times[j]) - 1, 0), n - 2)
+            th = min(max((times[j] - T[i]) / (T[i + 1] - T[i]), 0.0), 1.0)
+            _hermite_at(Y, i, th, dt, wind, g, k0, alt0, cd_grid, rho_tab, a_tab, states[j])
+        extra = False
+    else:
+        m = 0
+        while m < n and m * dt < t_end:
+            m += 1
+        times = np.empty(m + 1)
+        states = np.empty((m + 1, 6))
+        for j in range(m):
+            times[j] = j * dt
+            for c in range(6):
+                states[j, c] = Y[j, c]
+        extra = True
+    if extra:
+        times[-1] = t_end
+        for c in range(6):
+            states[-1, c] = end[1 + c]
+    mach = np.empty(times.shape[0])
+    for j in range(times.shape[0]):
+        mach[j] = _mach(states[j], wind, alt0, rho_tab, a_tab)
+    return status, times, states, mach, events, end
+
+
+def _mach_py(s, wind, alt0, rho_tab, a_tab):
+    """Mach number of state ``s``: air speed over the tabled speed of sound (as _acceleration reads it)."""
+    ux, uy, uz = s[3] - wind[0], s[4] - wind[1], s[5] - wind[2]
+    h = min(max((s[1] + alt0) * (1.0 / ALT_STEP), 0.0), rho_tab.shape[0] - 1.000001)
+    ih = int(h)
+    fh = h - ih
+    return np.sqrt(ux * ux + uy * uy + uz * uz) / (a_tab[ih] + fh * (a_tab[ih + 1] - a_tab[ih]))
+
+
+if _nb is not None:
+    _slope = _nb.njit(cache=True, inline="always", error_model="numpy")(_slope_py)
+    _hermite_roots = _nb.njit(cache=True, error_model="numpy")(_hermite_roots_py)
+    _hermite_at = _nb.njit(cache=True, error_model="numpy")(_hermite_at_py)
+    _first_crossing = _nb.njit(cache=True, error_model="numpy")(_first_crossing_py)
+    _searchsorted_right = _nb.njit(cache=True, error_model="numpy")(_searchsorted_right_py)
+    _mach = _nb.njit(cache=True, inline="always", error_model="numpy")(_mach_py)
+    _shot_kernel = _nb.njit(cache=True, nogil=True, error_model="numpy")(_shot_kernel_py)
+else:  # pragma: no cover
+    _slope, _hermite_roots, _hermite_at, _first_crossing, _searchsorted_right, _mach, _shot_kernel = (
+        _slope_py, _hermite_roots_py, _hermite_at_py, _first_crossing_py, _searchsorted_right_py, _mach_py,
+        _shot_kernel_py)
+
+
+@dataclass
+class ShotPath:
+    """One shot's path as simulate's compiled path returns it (see _shot_kernel_py)."""
+
+    status: int              # 0 ended at the ground or x_max, 1 stopped at t_max, 2 x turned back (nothing computed)
+    t: np.ndarray            # (m,) output times
+    y: np.ndarray            # (m, 6) states there
+    mach: np.ndarray         # (m,)
+    events: np.ndarray       # (4, 7) t and state of level, apex, ground, far (NaN where none)
+    end: np.ndarray          # (7,) t and state where the path ended
+
+
+def shot_path(projectile, atmosphere, y0, *, dt: float, t_max: float, x_max: float, y_floor: float, mode: int,
+              xs=(), step: float = 0.0, wind=(0.0, 0.0, 0.0), gravity: float = G0) -> ShotPath:
+    """One shot's RK4 path with its events and output points, all compiled: ``mode`` OUT_RANGES (at ``xs``),
+    OUT_STEP_RANGE / OUT_STEP_TIME (every ``step`` m / s), OUT_STEPS (every step)."""
+    cd, rho_tab, a_tab, alt0, k0 = _tabled(projectile, atmosphere)
+    r = _shot_kernel(np.asarray(y0, float).ravel(), float(dt), _n_max(dt, t_max), float(t_max), float(x_max),
+                     float(y_floor), cd, rho_tab, a_tab, alt0, k0, np.asarray(wind, float), float(gravity), int(mode),
+                     np.asarray(xs, float).ravel(), float(step))
+    return ShotPath(*r)
 
 
 # ---- until a speed: the inverse solver's backward paths ------------------------------------------------------------
@@ -488,10 +741,10 @@ def _to_speed_py(y0, v_stop, t_end, dt, drag_scale, wind, omega, x_low, y_high, 
 
 
 if _nb is not None:
-    _accel_rot = _nb.njit(inline="always", error_model="numpy")(_accel_rot_py)
-    _hermite_into = _nb.njit(inline="always", error_model="numpy")(_hermite_into_py)
-    _event_value = _nb.njit(inline="always", error_model="numpy")(_event_value_py)
-    _locate = _nb.njit(error_model="numpy")(_locate_py)
+    _accel_rot = _nb.njit(cache=True, inline="always", error_model="numpy")(_accel_rot_py)
+    _hermite_into = _nb.njit(cache=True, inline="always", error_model="numpy")(_hermite_into_py)
+    _event_value = _nb.njit(cache=True, inline="always", error_model="numpy")(_event_value_py)
+    _locate = _nb.njit(cache=True, error_model="numpy")(_locate_py)
     _to_speed = _nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")(_to_speed_py)
 else:  # pragma: no cover
     _accel_rot, _hermite_into, _event_value, _locate, _to_speed = (
