@@ -207,24 +207,34 @@ def main(argv=None):
     jobs = [(e, f, k) for e, f in table for k in range(a.draws)]
     t_start = time.time()
     recs: dict[tuple, list] = {(e, f): [] for e, f in table}
+    command = " ".join(["bench_hidden_independent.py"] + (argv if argv is not None else sys.argv[1:]))
+
+    def save(done):   # after every draw: a run stopped early still leaves its records (rendered with --render)
+        run = {"command": command, "draws": a.draws, "effects": a.effects or "all", "wall": time.time() - t_start,
+               "diagnoses": done, "planned": len(jobs)}
+        if a.records:
+            tmp = Path(a.records + ".tmp")
+            tmp.write_text(json.dumps({"run": run, "records": [r for v in recs.values() for r in v]}, default=float))
+            tmp.replace(a.records)
+        return run
+
+    done = 0
     if a.jobs > 1:
         with ProcessPoolExecutor(a.jobs) as pool:
-            results = pool.map(one_draw, jobs)
-            for job, r in zip(jobs, results, strict=True):
+            for job, r in zip(jobs, pool.map(one_draw, jobs), strict=True):
                 recs[job[:2]].append(r)
                 _progress(r)
+                done += 1
+                save(done)
     else:
         for job in jobs:
             r = one_draw(job)
             recs[job[:2]].append(r)
             _progress(r)
-    wall = time.time() - t_start
-    run = {"command": " ".join(["bench_hidden_independent.py"] + (argv if argv is not None else sys.argv[1:])),
-           "draws": a.draws, "effects": a.effects or "all", "wall": wall, "diagnoses": len(jobs)}
-    if a.records:
-        Path(a.records).write_text(json.dumps({"run": run, "records": [r for v in recs.values() for r in v]},
-                                              default=float))
-    write(a, table, recs, wall, [run])
+            done += 1
+            save(done)
+    run = save(done)
+    write(a, table, recs, run["wall"], [run])
 
 
 def _progress(r):
@@ -237,8 +247,8 @@ def _progress(r):
 
 def write(a, table, recs, wall, runs):
     L = ["# Diagnosis on independent truths: identification and false-alarm rates", "",
-         "Runs: " + "; ".join(f"`nice python benchmarks/{r['command']}` ({r['diagnoses']} diagnoses, "
-                              f"{r['wall'] / 60:.1f} min)" for r in runs)
+         "Runs: " + "; ".join(f"`nice python benchmarks/{r['command']}` ({r['diagnoses']} of {r.get('planned', '?')} "
+                              f"diagnoses, {r['wall'] / 60:.1f} min)" for r in runs)
          + f"; {sum(len(v) for v in recs.values())} diagnoses in {wall / 60:.1f} min wall, --jobs 1 "
          f"({os.cpu_count()} cores shared with other jobs). Truths: benchmarks/independent_sessions.py (module "
          "docstring: what each family's truth model is and how its equivalent size is defined). Each draw diagnosed "
