@@ -19,6 +19,7 @@ LAYERS = [
     {"projectiles"},
     {"inputs"},
     {"flight"},
+    {"scaleout"},   # maps independent tasks (in-process or on Dask); flies 6-DOF Monte Carlo; used by firing, validation
     {"inverse", "diagnosis", "firing"},
     {"output"},
     {"validation"},
