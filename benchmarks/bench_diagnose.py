@@ -1,6 +1,7 @@
 """Identification rate per effect over the hidden-effect sweep (run by hand, not part of the test run).
 
     python benchmarks/bench_diagnose.py [--seeds N] [--effects a,b] [--out benchmarks/diagnose_results.md]
+                                        [--workers N | --scheduler ADDRESS]   (the diagnoses as Dask tasks)
 
 For every effect of the catalogue and N seeds: generate measured data with the effect hidden
 (reconstruct.diagnosis.effects.hidden_effect_case), diagnose, and count
@@ -22,7 +23,31 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from reconstruct.diagnosis.effects import CATALOGUE  # noqa: E402
+from reconstruct.errors import InputError  # noqa: E402
+from reconstruct.scaleout import check_options, iter_tasks  # noqa: E402
 from tests.test_diagnose import named, recovered, run_case  # noqa: E402
+
+
+def draw(task):
+    """One diagnosis of the sweep: (effect or "(none)", k) -> (named, recovered, extra effects, seconds, failure)."""
+    e, k = task
+    seed = 1000 + 37 * k
+    t0 = time.time()
+    fail = None
+    if e == "(none)":
+        scen = "range" if k % 2 == 0 else "tracking"
+        case, res = run_case(None, seed, scenario=scen)
+        ok_n = not res["selected"]
+        ok_r = ok_n
+        extra = len(res["selected"])
+    else:
+        case, res = run_case(e, seed)
+        ok_n = named(res, e)
+        ok_r, msg = recovered(case, res, e) if ok_n else (False, "not named")
+        extra = len([s for s in res["selected"] if s != e and not (e == "air_density" and s == "drag_scale")])
+        if not ok_r:
+            fail = f"seed {seed}: {res['selected']} {msg}"
+    return bool(ok_n), bool(ok_r), extra, time.time() - t0, fail
 
 
 def main(argv=None):
@@ -30,33 +55,27 @@ def main(argv=None):
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--effects", default=None)
     ap.add_argument("--out", default=None)
+    ap.add_argument("--workers", type=int, default=None, metavar="N",
+                    help="run the diagnoses on a local Dask cluster of N worker processes (same table)")
+    ap.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                    help="run the diagnoses on the running Dask cluster at ADDRESS, e.g. tcp://HOST:8786")
     a = ap.parse_args(argv)
+    try:
+        check_options(a.workers, a.scheduler)
+    except InputError as exc:
+        ap.error(str(exc))
     effects = a.effects.split(",") if a.effects else list(CATALOGUE)
+    tasks = [(e, k) for e in effects + ["(none)"] for k in range(a.seeds)]
+    # in task order (each draw's seed is its index's): the rows come out per effect, as the draws of one finish
+    results = iter_tasks(draw, tasks, workers=a.workers, scheduler=a.scheduler, progress=None)
     rows = []
     for e in effects + ["(none)"]:
-        n_named = n_rec = n_false = 0
-        times = []
-        fails = []
-        for k in range(a.seeds):
-            seed = 1000 + 37 * k
-            t0 = time.time()
-            if e == "(none)":
-                scen = "range" if k % 2 == 0 else "tracking"
-                case, res = run_case(None, seed, scenario=scen)
-                ok_n = not res["selected"]
-                ok_r = ok_n
-                extra = len(res["selected"])
-            else:
-                case, res = run_case(e, seed)
-                ok_n = named(res, e)
-                ok_r, msg = recovered(case, res, e) if ok_n else (False, "not named")
-                extra = len([s for s in res["selected"] if s != e and not (e == "air_density" and s == "drag_scale")])
-                if not ok_r:
-                    fails.append(f"seed {seed}: {res['selected']} {msg}")
-            times.append(time.time() - t0)
-            n_named += ok_n
-            n_rec += ok_r
-            n_false += extra
+        draws = [next(results) for _ in range(a.seeds)]
+        n_named = sum(d[0] for d in draws)
+        n_rec = sum(d[1] for d in draws)
+        n_false = sum(d[2] for d in draws)
+        times = [d[3] for d in draws]
+        fails = [d[4] for d in draws if d[4]]
         rows.append((e, a.seeds, n_named, n_rec, n_false, sum(times) / len(times), fails))
         print(f"{e:26s} named {n_named}/{a.seeds}  recovered {n_rec}/{a.seeds}  extra effects {n_false}  "
               f"{sum(times) / len(times):5.1f} s/diagnosis", flush=True)

@@ -30,6 +30,7 @@ truths' own, TRUTH_RANGES).
 
     .venv/bin/python benchmarks/calibration_independent.py [--n 40] [--samples 20000] [--settings a,b,c,c-log]
                                                            [--sigmas 0.5,2] [--seed 0] [--jobs 1] [--out FILE.md]
+                                                           [--workers N | --scheduler ADDRESS]   (on Dask)
 """
 
 from __future__ import annotations
@@ -239,14 +240,20 @@ def _job(args):
                    for s in sigmas]
 
 
-def run(settings, sigmas, n, samples, seed, jobs=1, log=None, prior=None, truth_limits=False):
-    """All scenes: {(setting, sigma): [record, ...]} and the truths."""
+def run(settings, sigmas, n, samples, seed, jobs=1, log=None, prior=None, truth_limits=False, workers=None,
+        scheduler=None):
+    """All scenes: {(setting, sigma): [record, ...]} and the truths. ``workers`` / ``scheduler``: the scenes as
+    Dask tasks (reconstruct.scaleout), the same records in the same order (each scene's seeds come from its index)."""
     bc_sigma = case_bc_sigma()
     tasks = [(s, k, seed, tuple(sigmas), samples, bc_sigma, prior, truth_limits) for s in settings for k in range(n)]
     records = {(s, sg): [] for s in settings for sg in sigmas}
     truths = []
     t0 = time.perf_counter()
-    if jobs > 1:
+    if workers is not None or scheduler is not None:
+        from reconstruct.scaleout import iter_tasks
+        it = iter_tasks(_job, tasks, workers=workers, scheduler=scheduler, progress=None)
+        results = _collect(it, tasks, records, truths, t0, log)
+    elif jobs > 1:
         import multiprocessing as mp
         with mp.get_context("fork").Pool(jobs) as pool:
             it = pool.imap(_job, tasks)
@@ -366,6 +373,26 @@ def read_records(path: Path) -> dict:
     return json.loads(gzip.decompress(raw) if raw[:2] == b"\x1f\x8b" else raw)
 
 
+def add_scaleout_options(ap) -> None:
+    """--workers N / --scheduler ADDRESS: the scenes as Dask tasks (reconstruct.scaleout, docs/scale_out.md)."""
+    ap.add_argument("--workers", type=int, default=None, metavar="N", help="run the scenes on a local Dask cluster "
+                    "of N worker processes (the same records as in-process)")
+    ap.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run the scenes on the running Dask "
+                    "cluster at ADDRESS, e.g. tcp://HOST:8786")
+
+
+def check_scaleout_options(ap, a) -> None:
+    """argparse's error for a bad --workers / --scheduler, dask missing, or --jobs beside them."""
+    from reconstruct.errors import InputError
+    from reconstruct.scaleout import check_options
+    if a.jobs > 1 and (a.workers is not None or a.scheduler is not None):
+        ap.error("--jobs (fork processes) or --workers / --scheduler (Dask), not both")
+    try:
+        check_options(a.workers, a.scheduler)
+    except InputError as exc:
+        ap.error(str(exc))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--n", type=int, default=40, help="scenes per setting (default 40)")
@@ -375,6 +402,7 @@ def main(argv=None) -> int:
     ap.add_argument("--sigmas", default="0.5,2", help="evidence angle sigmas, deg (default 0.5,2)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=1, help="processes (default 1: the machine is shared)")
+    add_scaleout_options(ap)
     ap.add_argument("--out", type=Path, default=DEFAULT_RESULTS, help="Markdown results (default %(default)s)")
     ap.add_argument("--json", type=Path, default=None, help="also write every scene's record here")
     ap.add_argument("--prior", default=None, help="the case's [prior] kind (default: none stated, the solver's "
@@ -401,12 +429,13 @@ def main(argv=None) -> int:
     if bad or a.n < 1:
         ap.error(f"settings must be among {', '.join(SETTINGS)}; --n >= 1")
     sigmas = [float(x) for x in a.sigmas.split(",")]
+    check_scaleout_options(ap, a)
     command = "python benchmarks/calibration_independent.py " + " ".join(argv if argv is not None else sys.argv[1:])
     t0 = time.perf_counter()
     commit, bc_sigma = solver_version(), case_bc_sigma()
     records, truths = run(settings, sigmas, a.n, a.samples, a.seed, a.jobs,
                           log=lambda m: print(m, file=sys.stderr, flush=True), prior=a.prior,
-                          truth_limits=a.truth_limits)
+                          truth_limits=a.truth_limits, workers=a.workers, scheduler=a.scheduler)
     text = markdown(records, command.strip(), a.samples, a.seed, time.perf_counter() - t0, commit, bc_sigma)
     print(text)
     write_atomic(a.out, text)

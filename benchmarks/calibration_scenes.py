@@ -29,6 +29,7 @@ is scored too when the best grouping holds the group (conditional on the decisio
     .venv/bin/python benchmarks/calibration_scenes.py [--n 200] [--samples 3000] [--settings one2,mix2,mix3,close2]
                                                       [--sigmas 0.5,2] [--seed 0] [--jobs 1] [--out FILE.md]
                                                       [--json FILE.json.gz] [--merge FILE.json.gz ...]
+                                                      [--workers N | --scheduler ADDRESS]   (on Dask)
 """
 
 from __future__ import annotations
@@ -304,14 +305,19 @@ def _job(args):
     return scene, [solve_scene(scene, s, samples=samples, seed=seed) for s in sigmas]
 
 
-def run(settings, sigmas, n, samples, seed, jobs=1, log=None):
-    """All scenes: ({(setting, sigma): [record, ...]}, [Scene, ...])."""
+def run(settings, sigmas, n, samples, seed, jobs=1, log=None, workers=None, scheduler=None):
+    """All scenes: ({(setting, sigma): [record, ...]}, [Scene, ...]). ``workers`` / ``scheduler``: the scenes as Dask
+    tasks (reconstruct.scaleout), the same records (each scene's seeds come from its index)."""
     bc_sigma = ci.case_bc_sigma()
     tasks = [(s, k, seed, tuple(sigmas), samples, bc_sigma) for s in settings for k in range(n)]
     records = {(s, sg): [] for s in settings for sg in sigmas}
     scenes = []
     t0 = time.perf_counter()
-    if jobs > 1:
+    if workers is not None or scheduler is not None:
+        from reconstruct.scaleout import iter_tasks
+        it = iter_tasks(_job, tasks, workers=workers, scheduler=scheduler, progress=None)
+        _collect(it, len(tasks), records, scenes, t0, log)
+    elif jobs > 1:
         import multiprocessing as mp
         with mp.get_context("fork").Pool(jobs) as pool:
             it = pool.imap_unordered(_job, tasks)
@@ -526,6 +532,7 @@ def main(argv=None) -> int:
     ap.add_argument("--sigmas", default="0.5,2", help="evidence angle sigmas, deg (default 0.5,2)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=1, help="processes (default 1: the machine is shared)")
+    ci.add_scaleout_options(ap)
     ap.add_argument("--out", type=Path, default=DEFAULT_RESULTS, help="Markdown results (default %(default)s)")
     ap.add_argument("--json", type=Path, default=None, help="also write every scene and record here (.gz: gzipped)")
     ap.add_argument("--merge", type=Path, nargs="+", default=None, help="combine the --json records of earlier runs "
@@ -547,11 +554,13 @@ def main(argv=None) -> int:
     if any(s not in SETTINGS for s in settings) or a.n < 1:
         ap.error(f"settings must be among {', '.join(SETTINGS)}; --n >= 1")
     sigmas = [float(x) for x in a.sigmas.split(",")]
+    ci.check_scaleout_options(ap, a)
     command = "python benchmarks/calibration_scenes.py " + " ".join(argv if argv is not None else sys.argv[1:])
     commit = ci.solver_version()
     t0 = time.perf_counter()
     records, scenes = run(settings, sigmas, a.n, a.samples, a.seed, a.jobs,
-                          log=lambda m: print(m, file=sys.stderr, flush=True))
+                          log=lambda m: print(m, file=sys.stderr, flush=True), workers=a.workers,
+                          scheduler=a.scheduler)
     load = "load average " + " ".join(f"{x:.1f}" for x in __import__("os").getloadavg())
     text = markdown(records, command.strip(), a.samples, a.seed, time.perf_counter() - t0, commit, load)
     print(text)
