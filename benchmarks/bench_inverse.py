@@ -30,7 +30,9 @@ EXAMPLE_CASES = ("outdoor-rifle-wall-300m", "long-shot-tower", "roof-shooter-int
 
 def speed(cases=EXAMPLE_CASES, sizes=(20_000, 100_000), repeats=3):
     """Median wall time of solve() in-process per example case and sample count (targets of issue 11: 20 000 < 2 s,
-    100 000 < 10 s; issue 14: 100 000 < 2 s), after a warm-up solve (tables, imports, compiled kernels)."""
+    100 000 < 10 s; issue 14: 100 000 < 2 s), after a warm-up solve (tables, imports, compiled kernels).
+    Returns {(case, samples): median s} (benchmarks/run_all.py reads it)."""
+    medians = {}
     for name in cases:
         case = load_case(ROOT / "cases" / f"{name}.toml")
         solve(case, 2000, 0)
@@ -44,6 +46,8 @@ def speed(cases=EXAMPLE_CASES, sizes=(20_000, 100_000), repeats=3):
                   f"steps {r.numerics.get('steps')}, dt {1000 * r.numerics['dt_s']:.2f} ms, "
                   f"table paths {r.numerics['table_paths']}, roots {r.numerics['roots_integrated']}, "
                   f"Newton-corrected {r.numerics.get('newton_corrected')})", flush=True)
+            medians[(name, n)] = float(np.median(times))
+    return medians
 
 
 def scene_speed(samples=20_000, repeats=3):
