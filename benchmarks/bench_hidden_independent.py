@@ -107,7 +107,7 @@ def compare(case, res, effect) -> tuple[bool | None, float | None, str]:
 
 def one_draw(job) -> dict:
     effect, family, k = job
-    seed = 20260 + 1009 * k + (hash_offset(effect, family))
+    seed = draw_seed(effect, family, k)
     rng = np.random.default_rng(seed)
     t0 = time.time()
     if effect == "null":
@@ -150,6 +150,10 @@ def one_draw(job) -> dict:
     return out
 
 
+def draw_seed(effect, family, k) -> int:
+    return 20260 + 1009 * k + hash_offset(effect, family)
+
+
 def hash_offset(effect, family) -> int:
     """A stable per-row seed offset (Python's hash() is salted per process)."""
     return sum((i + 1) * ord(c) for i, c in enumerate(f"{effect}/{family}")) % 997
@@ -182,6 +186,7 @@ def main(argv=None):
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "hidden_independent_results.md"))
     ap.add_argument("--records", default=None, help="write the per-draw records to this JSON file")
+    ap.add_argument("--resume", default=None, help="a records file whose draws are reused (and written again)")
     ap.add_argument("--render", default=None, help="comma-separated record files: write the table from them, no run")
     a = ap.parse_args(argv)
     if a.render:
@@ -204,21 +209,30 @@ def main(argv=None):
         if e != "null" and e not in CATALOGUE:
             ap.error(f"unknown effect {e!r}")
     table = rows_to_run(effects)
-    jobs = [(e, f, k) for e, f in table for k in range(a.draws)]
+    # draw k of every row before draw k + 1 of any: a run stopped early has about as many draws of each row
+    jobs = [(e, f, k) for k in range(a.draws) for e, f in table]
     t_start = time.time()
     recs: dict[tuple, list] = {(e, f): [] for e, f in table}
+    if a.resume:     # the draws already in a records file are taken from it, not run again
+        for r in json.loads(Path(a.resume).read_text())["records"]:
+            key = (r["effect"], "all" if r["effect"] == "null" else r["family"])
+            if key in recs:
+                recs[key].append(r)
+        have = {(r["effect"], r["seed"]) for v in recs.values() for r in v}
+        jobs = [j for j in jobs if (j[0], draw_seed(*j)) not in have]
+    resumed = [r for v in recs.values() for r in v]
     command = " ".join(["bench_hidden_independent.py"] + (argv if argv is not None else sys.argv[1:]))
 
     def save(done):   # after every draw: a run stopped early still leaves its records (rendered with --render)
         run = {"command": command, "draws": a.draws, "effects": a.effects or "all", "wall": time.time() - t_start,
-               "diagnoses": done, "planned": len(jobs)}
+               "diagnoses": done, "planned": len(jobs) + len(resumed)}
         if a.records:
             tmp = Path(a.records + ".tmp")
             tmp.write_text(json.dumps({"run": run, "records": [r for v in recs.values() for r in v]}, default=float))
             tmp.replace(a.records)
         return run
 
-    done = 0
+    done = sum(len(v) for v in recs.values())
     if a.jobs > 1:
         with ProcessPoolExecutor(a.jobs) as pool:
             for job, r in zip(jobs, pool.map(one_draw, jobs), strict=True):
