@@ -42,7 +42,7 @@ def no_integration(monkeypatch):
     def boom(*a, **k):
         raise IntegratorCalled("a refused input reached the integrator")
 
-    for fn in (integ.integrate, point_mass_fast.path):
+    for fn in (integ.integrate, point_mass_fast.path, point_mass_fast.shot_path):
         monkeypatch.setattr(fn, "__code__", boom.__code__)
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -86,7 +87,8 @@ def _simulate_compiled(shot: Shot) -> Trajectory:
         mode, xs, step = fast.OUT_STEP_TIME, (), m.step_time
     else:
         mode, xs, step = fast.OUT_STEPS, (), 0.0
-    y0 = muzzle_state(shot.launch.muzzle_velocity, shot.launch.quadrant_elevation)[0]
+    mv, qe = shot.launch.muzzle_velocity, shot.launch.quadrant_elevation
+    y0 = np.array([0.0, 0.0, 0.0, mv * math.cos(qe), mv * math.sin(qe), 0.0])   # muzzle_state, without its 8 us
     r = fast.shot_path(shot.projectile, shot.atmosphere, y0, dt=m.dt, t_max=m.max_time,
                        x_max=np.inf if extent is None else extent, y_floor=-end_depth(shot), mode=mode, xs=xs,
                        step=step, wind=(w.tail, w.vertical, w.cross), gravity=m.gravity)
@@ -96,7 +98,8 @@ def _simulate_compiled(shot: Shot) -> Trajectory:
     level = None if np.isnan(ev[fast.EV_LEVEL, 0]) else (float(ev[fast.EV_LEVEL, 0]), ev[fast.EV_LEVEL, 1:])
     apex = None if np.isnan(ev[fast.EV_APEX, 0]) else (float(ev[fast.EV_APEX, 0]), ev[fast.EV_APEX, 1:])
     summary = summarize(level, apex, float(r.end[0]), r.end[1:])
-    tr = Trajectory(r.t, r.y[:, 0:3], r.y[:, 3:6], r.mach, summary, "point-mass")
+    p = r.points
+    tr = Trajectory(p[:, 0], p[:, 1:4], p[:, 4:7], p[:, 7], summary, "point-mass")
     if r.status == 1:
         tr.notes.append(f"stopped at max_time {m.max_time:g} s")
     return account_for_requests(shot, tr)

@@ -36,21 +36,26 @@ def available() -> bool:
     return _nb is not None
 
 
+def _air_py(height, alt0, rho_tab, a_tab):
+    """(density, speed of sound) read linearly from the ALT_STEP tables at ``height`` above the muzzle (``alt0`` =
+    the muzzle's offset into the tables)."""
+    h = min(max((height + alt0) * (1.0 / ALT_STEP), 0.0), rho_tab.shape[0] - 1.000001)
+    ih = int(h)
+    fh = h - ih
+    return rho_tab[ih] + fh * (rho_tab[ih + 1] - rho_tab[ih]), a_tab[ih] + fh * (a_tab[ih + 1] - a_tab[ih])
+
+
 def _acceleration_py(height, vx, vy, vz, wx, wy, wz, g, k0, alt0, cd_grid, rho_tab, a_tab):
     """The point-mass acceleration (ax, ay, az) of one state, written once for every kernel: drag on the air-relative
     velocity (wind wx, wy, wz) with Cd(M) and the atmosphere read linearly from their tables, gravity; no Coriolis
     (the kernels that need it add it). ``k0`` = S / 2m times any drag scale. Inlined into the kernels (numba
     ``inline="always"``), so the block kernel's loop over trajectories still vectorises and each kernel keeps its own
-    floating-point flags."""
+    floating-point flags. The one-trajectory stepper (_rk4_step) computes the same terms in another order for speed."""
     ux = vx - wx
     uy = vy - wy
     uz = vz - wz
     v = np.sqrt(ux * ux + uy * uy + uz * uz)
-    h = min(max((height + alt0) * (1.0 / ALT_STEP), 0.0), rho_tab.shape[0] - 1.000001)
-    ih = int(h)
-    fh = h - ih
-    rho = rho_tab[ih] + fh * (rho_tab[ih + 1] - rho_tab[ih])
-    a = a_tab[ih] + fh * (a_tab[ih + 1] - a_tab[ih])
+    rho, a = _air(height, alt0, rho_tab, a_tab)
     m = min(v / a * (1.0 / GRID_STEP), cd_grid.shape[0] - 1.000001)
     im = int(m)
     fm = m - im
@@ -60,9 +65,10 @@ def _acceleration_py(height, vx, vy, vz, wx, wy, wz, g, k0, alt0, cd_grid, rho_t
 
 
 if _nb is not None:
+    _air = _nb.njit(cache=True, inline="always", error_model="numpy")(_air_py)
     _acceleration = _nb.njit(cache=True, inline="always", error_model="numpy")(_acceleration_py)
 else:  # pragma: no cover
-    _acceleration = _acceleration_py
+    _air, _acceleration = _air_py, _acceleration_py
 
 
 def _kernel_py(y0, dt, stations, x_stop, t_max, cd_grid, rho_tab, a_tab, alt0, k0, wind, g, out_t, out_y):
@@ -233,6 +239,19 @@ def _tabled(projectile, atmosphere):
             float(projectile.area / (2.0 * projectile.mass)))
 
 
+_SLOPES: dict = {}
+
+
+def _slope_of(cd_grid):
+    """Per-cell increments of a Cd grid (last one 0), cached for the grid last asked for: Cd = cd[i] + f slope[i]."""
+    hit = _SLOPES.get(id(cd_grid))
+    if hit is None or hit[0] is not cd_grid:
+        hit = (cd_grid, np.append(np.diff(cd_grid), 0.0))
+        _SLOPES.clear()
+        _SLOPES[id(cd_grid)] = hit
+    return hit[1]
+
+
 def _derivatives_py(y, wind, g, k0, alt0, cd_grid, rho_tab, a_tab, out):
     for j in range(y.shape[0]):
         out[j, 0] = y[j, 3]
@@ -273,25 +292,67 @@ def crossings(projectile, atmosphere, y0: np.ndarray, stations, *, dt: float = 0
     return out_t, out_y
 
 
-def _rk4_step_py(x0, x1, x2, x3, x4, x5, dt, wx, wy, wz, g, k0, alt0, cd_grid, rho_tab, a_tab):
-    """One classical RK4 step of one state, in registers: the new state (6 values). The stages' sums are written as
-    the block kernel's loop writes them (y + w K, then y + dt/6 (K1 + 2 K2 + 2 K3 + K4)), so the same numbers come
-    out of every kernel that steps with it."""
+def _cd_near_py(m, i, fi, cd_grid, cd_slope):
+    """(Cd, cell, float(cell)) at grid position ``m`` (Mach / GRID_STEP), looked up in cell ``i`` or ``i - 1`` (the
+    previous stage's cell: Mach falls about a third of a cell per stage) without converting m to an integer, which
+    takes the conversion and the dependent load off the critical path; any other cell, or beyond the grid: the plain
+    lookup. ``m - fi`` and ``m - (fi - 1)`` are exact, so Cd is what ``cd[im] + (m - im) cd_slope[im]`` gives."""
+    f = m - fi
+    lo = f < 0.0
+    c_hi = cd_grid[i] + f * cd_slope[i]
+    c_lo = cd_grid[i - 1] + (f + 1.0) * cd_slope[i - 1]
+    cd = c_lo if lo else c_hi
+    if f >= 1.0 or f < -1.0 or i < 1 or m > cd_grid.shape[0] - 1.000001:
+        mm = min(m, cd_grid.shape[0] - 1.000001)
+        i = int(mm)
+        fi = float(i)
+        cd = cd_grid[i] + (mm - fi) * cd_slope[i]
+    elif lo:
+        i = i - 1
+        fi = fi - 1.0
+    return cd, i, fi
+
+
+def _drag_factor_py(height, ux, uy, uz, k0, alt0, cd_grid, cd_slope, rho_tab, a_tab, i, fi):
+    """(k, cell, float(cell)): k = k0 rho Cd |u| of air velocity ``u``, the drag acceleration being -k u (as
+    _acceleration; the speed of sound enters as a reciprocal computed off the critical path)."""
+    v = np.sqrt(ux * ux + uy * uy + uz * uz)
+    rho, a = _air(height, alt0, rho_tab, a_tab)
+    cd, i, fi = _cd_near(v * ((1.0 / GRID_STEP) / a), i, fi, cd_grid, cd_slope)
+    return (k0 * rho * v) * cd, i, fi
+
+
+def _rk4_step_py(x0, x1, x2, x3, x4, x5, dt, wx, wy, wz, g, k0, alt0, cd_grid, cd_slope, rho_tab, a_tab, i, fi):
+    """One classical RK4 step of one state, in registers: the new state (6 values) and the Cd cell hint (i, fi).
+
+    A single trajectory is bound by the latency of the chain velocity -> speed -> Cd -> drag -> next stage's
+    velocity, so the stages are written in the air-relative velocity e = v - wind with the step fraction folded into
+    the drag factor (stage 2: e - (dt/2 k1) e - dt/2 g). Same RK4; the sums differ from the block kernel's order by
+    ulps (a path to 1000 m by ~1e-14 m)."""
     w = 0.5 * dt
-    a3, a4, a5 = _acceleration(x1, x3, x4, x5, wx, wy, wz, g, k0, alt0, cd_grid, rho_tab, a_tab)
-    p3, p4, p5 = x3 + w * a3, x4 + w * a4, x5 + w * a5          # stage 2: velocity = position derivative
-    b3, b4, b5 = _acceleration(x1 + w * x4, p3, p4, p5, wx, wy, wz, g, k0, alt0, cd_grid, rho_tab, a_tab)
-    q3, q4, q5 = x3 + w * b3, x4 + w * b4, x5 + w * b5
-    c3, c4, c5 = _acceleration(x1 + w * p4, q3, q4, q5, wx, wy, wz, g, k0, alt0, cd_grid, rho_tab, a_tab)
-    r3, r4, r5 = x3 + dt * c3, x4 + dt * c4, x5 + dt * c5
-    d3, d4, d5 = _acceleration(x1 + dt * q4, r3, r4, r5, wx, wy, wz, g, k0, alt0, cd_grid, rho_tab, a_tab)
+    gw = g * w
+    gd = g * dt
+    e3, e4, e5 = x3 - wx, x4 - wy, x5 - wz
+    k1, i, fi = _drag_factor(x1, e3, e4, e5, k0, alt0, cd_grid, cd_slope, rho_tab, a_tab, i, fi)
+    t1 = w * k1
+    s3, s4, s5 = e3 - t1 * e3, (e4 - gw) - t1 * e4, e5 - t1 * e5
+    k2, i, fi = _drag_factor(x1 + w * x4, s3, s4, s5, k0, alt0, cd_grid, cd_slope, rho_tab, a_tab, i, fi)
+    t2 = w * k2
+    q3, q4, q5 = e3 - t2 * s3, (e4 - gw) - t2 * s4, e5 - t2 * s5
+    k3, i, fi = _drag_factor(x1 + w * (s4 + wy), q3, q4, q5, k0, alt0, cd_grid, cd_slope, rho_tab, a_tab, i, fi)
+    t3 = dt * k3
+    r3, r4, r5 = e3 - t3 * q3, (e4 - gd) - t3 * q4, e5 - t3 * q5
+    k4, i, fi = _drag_factor(x1 + dt * (q4 + wy), r3, r4, r5, k0, alt0, cd_grid, cd_slope, rho_tab, a_tab, i, fi)
     s = dt / 6.0
-    return (x0 + s * (x3 + 2.0 * p3 + 2.0 * q3 + r3), x1 + s * (x4 + 2.0 * p4 + 2.0 * q4 + r4),
-            x2 + s * (x5 + 2.0 * p5 + 2.0 * q5 + r5), x3 + s * (a3 + 2.0 * b3 + 2.0 * c3 + d3),
-            x4 + s * (a4 + 2.0 * b4 + 2.0 * c4 + d4), x5 + s * (a5 + 2.0 * b5 + 2.0 * c5 + d5))
+    return (x0 + s * (x3 + 2.0 * (s3 + wx) + 2.0 * (q3 + wx) + (r3 + wx)),
+            x1 + s * (x4 + 2.0 * (s4 + wy) + 2.0 * (q4 + wy) + (r4 + wy)),
+            x2 + s * (x5 + 2.0 * (s5 + wz) + 2.0 * (q5 + wz) + (r5 + wz)),
+            x3 - s * (k1 * e3 + 2.0 * k2 * s3 + 2.0 * k3 * q3 + k4 * r3),
+            x4 - s * (k1 * e4 + 2.0 * k2 * s4 + 2.0 * k3 * q4 + k4 * r4 + 6.0 * g),
+            x5 - s * (k1 * e5 + 2.0 * k2 * s5 + 2.0 * k3 * q5 + k4 * r5), i, fi)
 
 
-def _steps_py(y0, dt, n_max, t_max, x_max, y_floor, cd_grid, rho_tab, a_tab, alt0, k0, wind, g):
+def _steps_py(y0, dt, n_max, t_max, x_max, y_floor, cd_grid, cd_slope, rho_tab, a_tab, alt0, k0, wind, g):
     """One trajectory, every RK4 step recorded: (states (n, 6), n). Stops after the first step that ends below
     ``y_floor``, beyond ``x_max`` or past ``t_max``, or at ``n_max`` rows. The record grows by doubling."""
     out = np.empty((min(n_max, 1024), 6))
@@ -300,32 +361,42 @@ def _steps_py(y0, dt, n_max, t_max, x_max, y_floor, cd_grid, rho_tab, a_tab, alt
     out[0, 0], out[0, 1], out[0, 2], out[0, 3], out[0, 4], out[0, 5] = x0, x1, x2, x3, x4, x5
     n = 1
     t = 0.0
-    while n < n_max:
-        x0, x1, x2, x3, x4, x5 = _rk4_step(x0, x1, x2, x3, x4, x5, dt, wx, wy, wz, g, k0, alt0, cd_grid, rho_tab,
-                                           a_tab)
-        if n == out.shape[0]:
-            grown = np.empty((min(n_max, 2 * n), 6))
-            grown[:n] = out
-            out = grown
-        out[n, 0], out[n, 1], out[n, 2], out[n, 3], out[n, 4], out[n, 5] = x0, x1, x2, x3, x4, x5
-        n += 1
-        t += dt
-        if x1 < y_floor or x0 >= x_max or t >= t_max:
+    i, fi = 0, 0.0     # Cd cell hint (the first lookup is a plain one)
+    stopped = False
+    while not stopped:
+        cap = out.shape[0]
+        while n < cap:  # the hot loop: no growth in it, so the state stays in registers
+            x0, x1, x2, x3, x4, x5, i, fi = _rk4_step(x0, x1, x2, x3, x4, x5, dt, wx, wy, wz, g, k0, alt0, cd_grid,
+                                                       cd_slope, rho_tab, a_tab, i, fi)
+            out[n, 0], out[n, 1], out[n, 2], out[n, 3], out[n, 4], out[n, 5] = x0, x1, x2, x3, x4, x5
+            n += 1
+            t += dt
+            if x1 < y_floor or x0 >= x_max or t >= t_max:
+                stopped = True
+                break
+        if n >= n_max:
             break
+        if not stopped:
+            grown = np.empty((min(n_max, 2 * cap), 6))
+            grown[:n] = out[:n]
+            out = grown
     return out, n
 
 
-def _path_kernel_py(y0, dt, n_max, t_max, x_max, y_floor, cd_grid, rho_tab, a_tab, alt0, k0, wind, g):
-    out, n = _steps(y0, dt, n_max, t_max, x_max, y_floor, cd_grid, rho_tab, a_tab, alt0, k0, wind, g)
+def _path_kernel_py(y0, dt, n_max, t_max, x_max, y_floor, cd_grid, cd_slope, rho_tab, a_tab, alt0, k0, wind, g):
+    out, n = _steps(y0, dt, n_max, t_max, x_max, y_floor, cd_grid, cd_slope, rho_tab, a_tab, alt0, k0, wind, g)
     return out[:n].copy()
 
 
 if _nb is not None:
+    _cd_near = _nb.njit(cache=True, inline="always", error_model="numpy")(_cd_near_py)
+    _drag_factor = _nb.njit(cache=True, inline="always", error_model="numpy")(_drag_factor_py)
     _rk4_step = _nb.njit(cache=True, inline="always", error_model="numpy")(_rk4_step_py)
     _steps = _nb.njit(cache=True, inline="always", error_model="numpy")(_steps_py)
     _path_kernel = _nb.njit(cache=True, nogil=True, error_model="numpy")(_path_kernel_py)
 else:  # pragma: no cover
-    _rk4_step, _steps, _path_kernel = _rk4_step_py, _steps_py, _path_kernel_py
+    _cd_near, _drag_factor, _rk4_step, _steps, _path_kernel = (_cd_near_py, _drag_factor_py, _rk4_step_py, _steps_py,
+                                                               _path_kernel_py)
 
 
 def _n_max(dt: float, t_max: float) -> int:
@@ -337,7 +408,8 @@ def path(projectile, atmosphere, y0, *, dt: float, t_max: float, x_max: float, y
     """(t (n,), states (n, 6)) of one trajectory at every RK4 step, compiled; see _steps_py."""
     cd, rho_tab, a_tab, alt0, k0 = _tabled(projectile, atmosphere)
     Y = _path_kernel(np.asarray(y0, float).ravel(), float(dt), _n_max(dt, t_max), float(t_max), float(x_max),
-                     float(y_floor), cd, rho_tab, a_tab, alt0, k0, np.asarray(wind, float), float(gravity))
+                     float(y_floor), cd, _slope_of(cd), rho_tab, a_tab, alt0, k0, np.asarray(wind, float),
+                     float(gravity))
     return np.arange(Y.shape[0]) * dt, Y
 
 
@@ -411,13 +483,25 @@ def _hermite_at_py(Y, i, th, dt, wind, g, k0, alt0, cd_grid, rho_tab, a_tab, out
         out[c] = h00 * Y[i, c] + h10 * h * f0[c] + h01 * Y[i + 1, c] + h11 * h * f1[c]
 
 
-def _first_crossing_py(Y, n, comp, target, falling):
+def _first_crossings_py(Y, n, y_floor, x_max):
+    """(x grew at every step, first recorded segments): the first segment (-1: none) where the height falls through
+    0 (level) and through ``y_floor`` (ground), the vertical speed through 0 (apex) and x rises through ``x_max``
+    (far), in one pass (a crossing needs the earlier value strictly on the other side)."""
+    lv = ap = gr = far = -1
     for i in range(n - 1):
-        g0 = Y[i, comp] - target
-        g1 = Y[i + 1, comp] - target
-        if (g0 > 0 and g1 <= 0) if falling else (g0 < 0 and g1 >= 0):
-            return i
-    return -1
+        x0, x1 = Y[i, 0], Y[i + 1, 0]
+        h0, h1 = Y[i, 1], Y[i + 1, 1]
+        if not x1 - x0 > 0:
+            return False, lv, ap, gr, far
+        if lv < 0 and h0 > 0.0 and h1 <= 0.0:
+            lv = i
+        if ap < 0 and Y[i, 4] > 0.0 and Y[i + 1, 4] <= 0.0:
+            ap = i
+        if gr < 0 and h0 > y_floor and h1 <= y_floor:
+            gr = i
+        if far < 0 and x0 < x_max and x1 >= x_max:
+            far = i
+    return True, lv, ap, gr, far
 
 
 def _searchsorted_right_py(a, n, x):
@@ -432,28 +516,26 @@ def _searchsorted_right_py(a, n, x):
     return lo
 
 
-def _shot_kernel_py(y0, dt, n_max, t_max, x_max, y_floor, cd_grid, rho_tab, a_tab, alt0, k0, wind, g, mode, xs,
-                    step):
-    """One shot: its steps, events and output points. Returns (status, times (m,), states (m, 6), mach (m,),
+def _shot_kernel_py(y0, dt, n_max, t_max, x_max, y_floor, cd_grid, cd_slope, rho_tab, a_tab, alt0, k0, wind, g, mode,
+                    xs, step):
+    """One shot: its steps, events and output points. Returns (status, points (m, 8): t, state and Mach number,
     events (4, 7): t (NaN if none) and state of level, apex, ground, far, end (7,): t and state where the path ended).
     status: 0 ended at the ground or x_max, 1 stopped at t_max / the row limit, 2 x turned back (nothing else
     computed: simulate then uses the adaptive integrator)."""
-    Y, n = _steps(y0, dt, n_max, t_max, x_max, y_floor, cd_grid, rho_tab, a_tab, alt0, k0, wind, g)
+    Y, n = _steps(y0, dt, n_max, t_max, x_max, y_floor, cd_grid, cd_slope, rho_tab, a_tab, alt0, k0, wind, g)
     events = np.full((4, 7), np.nan)
     end = np.empty(7)
-    for i in range(n - 1):
-        if Y[i + 1, 0] - Y[i, 0] <= 0:
-            return 2, np.empty(0), np.empty((0, 6)), np.empty(0), events, end
+    grew, lv, ap, gr, far = _first_crossings(Y, n, y_floor, x_max)
+    if not grew:
+        return 2, np.empty((0, 8)), events, end
     st = np.empty(6)
     one = np.empty(1, np.int64)
     tg = np.empty(1)
     for e in range(4):
-        comp, target, falling = ((1, 0.0, True), (4, 0.0, True), (1, y_floor, True), (0, x_max, False))[e]
-        if e == EV_FAR and not np.isfinite(x_max):
-            continue
-        i = _first_crossing(Y, n, comp, target, falling)
+        i = (lv, ap, gr, far)[e]
         if i < 0:
             continue
+        comp, target = ((1, 0.0), (4, 0.0), (1, y_floor), (0, x_max))[e]
         one[0] = i
         tg[0] = target
         th = _hermite_roots(Y, one, comp, tg, dt, wind, g, k0, alt0, cd_grid, rho_tab, a_tab)[0]
@@ -531,32 +613,32 @@ def _shot_kernel_py(y0, dt, n_max, t_max, x_max, y_floor, cd_grid, rho_tab, a_ta
         times[-1] = t_end
         for c in range(6):
             states[-1, c] = end[1 + c]
-    mach = np.empty(times.shape[0])
+    out = np.empty((times.shape[0], 8))
     for j in range(times.shape[0]):
-        mach[j] = _mach(states[j], wind, alt0, rho_tab, a_tab)
-    return status, times, states, mach, events, end
+        out[j, 0] = times[j]
+        for c in range(6):
+            out[j, 1 + c] = states[j, c]
+        out[j, 7] = _mach(states[j], wind, alt0, rho_tab, a_tab)
+    return status, out, events, end
 
 
 def _mach_py(s, wind, alt0, rho_tab, a_tab):
     """Mach number of state ``s``: air speed over the tabled speed of sound (as _acceleration reads it)."""
     ux, uy, uz = s[3] - wind[0], s[4] - wind[1], s[5] - wind[2]
-    h = min(max((s[1] + alt0) * (1.0 / ALT_STEP), 0.0), rho_tab.shape[0] - 1.000001)
-    ih = int(h)
-    fh = h - ih
-    return np.sqrt(ux * ux + uy * uy + uz * uz) / (a_tab[ih] + fh * (a_tab[ih + 1] - a_tab[ih]))
+    return np.sqrt(ux * ux + uy * uy + uz * uz) / _air(s[1], alt0, rho_tab, a_tab)[1]
 
 
 if _nb is not None:
     _slope = _nb.njit(cache=True, inline="always", error_model="numpy")(_slope_py)
     _hermite_roots = _nb.njit(cache=True, error_model="numpy")(_hermite_roots_py)
     _hermite_at = _nb.njit(cache=True, error_model="numpy")(_hermite_at_py)
-    _first_crossing = _nb.njit(cache=True, error_model="numpy")(_first_crossing_py)
+    _first_crossings = _nb.njit(cache=True, error_model="numpy")(_first_crossings_py)
     _searchsorted_right = _nb.njit(cache=True, error_model="numpy")(_searchsorted_right_py)
     _mach = _nb.njit(cache=True, inline="always", error_model="numpy")(_mach_py)
     _shot_kernel = _nb.njit(cache=True, nogil=True, error_model="numpy")(_shot_kernel_py)
 else:  # pragma: no cover
-    _slope, _hermite_roots, _hermite_at, _first_crossing, _searchsorted_right, _mach, _shot_kernel = (
-        _slope_py, _hermite_roots_py, _hermite_at_py, _first_crossing_py, _searchsorted_right_py, _mach_py,
+    _slope, _hermite_roots, _hermite_at, _first_crossings, _searchsorted_right, _mach, _shot_kernel = (
+        _slope_py, _hermite_roots_py, _hermite_at_py, _first_crossings_py, _searchsorted_right_py, _mach_py,
         _shot_kernel_py)
 
 
@@ -565,9 +647,7 @@ class ShotPath:
     """One shot's path as simulate's compiled path returns it (see _shot_kernel_py)."""
 
     status: int              # 0 ended at the ground or x_max, 1 stopped at t_max, 2 x turned back (nothing computed)
-    t: np.ndarray            # (m,) output times
-    y: np.ndarray            # (m, 6) states there
-    mach: np.ndarray         # (m,)
+    points: np.ndarray       # (m, 8) output points: t, state (6), Mach number
     events: np.ndarray       # (4, 7) t and state of level, apex, ground, far (NaN where none)
     end: np.ndarray          # (7,) t and state where the path ended
 
@@ -578,8 +658,8 @@ def shot_path(projectile, atmosphere, y0, *, dt: float, t_max: float, x_max: flo
     OUT_STEP_RANGE / OUT_STEP_TIME (every ``step`` m / s), OUT_STEPS (every step)."""
     cd, rho_tab, a_tab, alt0, k0 = _tabled(projectile, atmosphere)
     r = _shot_kernel(np.asarray(y0, float).ravel(), float(dt), _n_max(dt, t_max), float(t_max), float(x_max),
-                     float(y_floor), cd, rho_tab, a_tab, alt0, k0, np.asarray(wind, float), float(gravity), int(mode),
-                     np.asarray(xs, float).ravel(), float(step))
+                     float(y_floor), cd, _slope_of(cd), rho_tab, a_tab, alt0, k0, np.asarray(wind, float),
+                     float(gravity), int(mode), np.asarray(xs, float).ravel(), float(step))
     return ShotPath(*r)
 
 
