@@ -135,14 +135,24 @@ def one_draw(job) -> dict:
             present |= set(g.effects)
     extra = [s for s in res.selected if s not in hidden]
     absent = [s for s in extra if s not in present]
+    indist = [list(g.effects) for g in res.indistinguishable]
     out = {"effect": effect, "family": family, "seed": seed, "selected": list(res.selected), "remains": remains,
            "extra": extra, "absent": absent, "confident_wrong": bool(absent) and not remains,
-           "t": t_diag, "t_gen": t_gen, "verdict": res.verdict}
+           "t": t_diag, "t_gen": t_gen, "verdict": res.verdict, "indistinguishable": indist,
+           "fits": {d.effect: {k: [float(v), float((d.standard_errors or {}).get(k) or math.nan)]
+                               for k, v in d.parameters.items() if isinstance(v, (int, float))}
+                    for d in res.selected_detail},
+           "truth": {k: v for k, v in case["truth"].get("values", {}).get(effect, {}).items()
+                     if isinstance(v, (int, float, str))} if effect != "null" else {}}
     if effect == "null":
         out["named"] = not res.selected
+        out["named_indist"] = False
         out["within"], out["z"], out["text"] = None, None, ""
     else:
         out["named"] = _named(res, effect)
+        # reported indistinguishable from a selected effect (one session cannot separate them; the report says
+        # which measurement would): counted apart from named
+        out["named_indist"] = not out["named"] and any(effect in g and set(g) & set(res.selected) for g in indist)
         if out["named"]:
             out["within"], out["z"], out["text"] = compare(case, res, effect)
         else:
@@ -164,6 +174,7 @@ def summarize(recs: list[dict]) -> dict:
     n = len(recs)
     comp = [r for r in ok if r["within"] is not None]
     return {"n": n, "errors": n - len(ok), "named": sum(r["named"] for r in ok),
+            "named_indist": sum(bool(r.get("named_indist")) for r in ok),
             "within": sum(bool(r["within"]) for r in comp) if comp or not ok else None,
             "n_within": len(comp) if any(r["effect"] != "null" for r in ok) else 0,
             "no_equivalent": all(r["within"] is None for r in ok if r["named"]) and any(r["named"] for r in ok),
@@ -267,7 +278,8 @@ def write(a, table, recs, wall, runs):
          f"({os.cpu_count()} cores shared with other jobs). Truths: benchmarks/independent_sessions.py (module "
          "docstring: what each family's truth model is and how its equivalent size is defined). Each draw diagnosed "
          "with `diagnose(session, loso=False, bootstrap=0)`.", "",
-         "Columns: *named* = the effect selected (air_density: or indistinguishable from the selected drag_scale); "
+         "Columns: *named* = the effect selected (air_density: or indistinguishable from the selected drag_scale; "
+         "'+n indist.' = n more draws where the report calls it indistinguishable from a selected effect); "
          "for the null rows, nothing selected. *within 2 se* = |fitted − equivalent truth| ≤ 2 standard errors "
          "and se ≤ |truth|/2 (unit slips: the right factor; '–' = no equivalent size). *extra, present* = other effects selected that "
          "are physically in the truth; *extra, absent* = effects selected that are not in it. *confident wrong* = "
@@ -281,7 +293,8 @@ def write(a, table, recs, wall, runs):
         s = summarize(rs)
         zs = [r["z"] for r in rs if r.get("z") is not None and np.isfinite(r["z"])]
         within = "–" if s["no_equivalent"] or e == "null" else f"{s['within']}/{s['n_within']}"
-        named = f"{s['named']}/{s['n'] - s['errors']}" + (f" ({s['errors']} errors)" if s["errors"] else "")
+        named = (f"{s['named']}/{s['n'] - s['errors']}" + (f" (+{s['named_indist']} indist.)" if s["named_indist"] else "")
+                 + (f" ({s['errors']} errors)" if s["errors"] else ""))
         L.append(f"| {e} | {f} | {s['n']} | {named} | {within} | {np.median(zs):.2f} | "
                  if zs else f"| {e} | {f} | {s['n']} | {named} | {within} | – | ")
         L[-1] += (f"{_counter_text(s['extra_present'])} | {_counter_text(s['extra_absent'])} | {s['confident_wrong']} | "
