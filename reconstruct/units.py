@@ -3,6 +3,11 @@
 Files and command lines give "2800 ft/s", "168 gr", "0.308 in", "12 MOA", "15 degC".
 A bare number where a unit is needed is an error, because a silent unit guess is the
 classic source of a wrong forensic answer.
+
+pint loads, and its registry is built, only when a unit is first read (``registry()``): a command that reads no
+unit never pays for it. The registry keeps pint's parsed definitions in pint's disk cache (``cache_folder=":auto:"``,
+the user's cache folder), which makes building it about five times cheaper after the first run; the conversions
+are pint's own either way (tests/test_startup.py holds the cached registry to a plain one, unit for unit).
 """
 
 from __future__ import annotations
@@ -10,17 +15,53 @@ from __future__ import annotations
 import math
 import re
 from functools import lru_cache
-
-import pint
+from typing import TYPE_CHECKING
 
 from reconstruct.errors import InputError
+
+if TYPE_CHECKING:
+    import pint
 
 _NUM_UNIT = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
 
 
+def _import_pint():
+    """pint, imported on first use. pint imports dask when it is installed (for quantities holding dask arrays, which
+    this program never makes): 0.1-0.2 s of every start. While pint loads, dask is hidden from it, unless dask is
+    loaded already or another thread runs (one that might import dask meanwhile)."""
+    import sys
+    import threading
+    if "pint" in sys.modules:
+        return sys.modules["pint"]
+    hide = "dask" not in sys.modules and threading.active_count() == 1
+    if hide:
+        sys.modules["dask"] = None   # find_spec("dask") and `import dask` then see no dask
+    try:
+        import pint
+    finally:
+        if hide and sys.modules.get("dask", 0) is None:
+            del sys.modules["dask"]
+    return pint
+
+
 @lru_cache(maxsize=1)
-def registry() -> pint.UnitRegistry:
-    ureg = pint.UnitRegistry(autoconvert_offset_to_baseunit=True)
+def registry() -> "pint.UnitRegistry":
+    """The one unit registry of the program (built on first use)."""
+    return build_registry(":auto:")
+
+
+def build_registry(cache_folder=":auto:") -> "pint.UnitRegistry":
+    """pint's definitions plus the ballistics vocabulary below; ``cache_folder``: pint's disk cache of its parsed
+    definitions (":auto:" the user's cache folder, None none). A cache that cannot be used is left alone."""
+    pint = _import_pint()
+    ureg = None
+    if cache_folder is not None:
+        try:
+            ureg = pint.UnitRegistry(autoconvert_offset_to_baseunit=True, cache_folder=cache_folder)
+        except Exception:  # an unwritable cache folder, or a cache file another process is still writing
+            ureg = None
+    if ureg is None:
+        ureg = pint.UnitRegistry(autoconvert_offset_to_baseunit=True)
     # Ballistics vocabulary pint lacks or names differently.
     ureg.define("MOA = arcminute = moa")
     ureg.define("mil_angle = 2 * pi / 6400 * radian = NATO_mil")
@@ -68,7 +109,6 @@ def to_si(value, kind: str, *, field: str, source: str | None = None, allow_bare
     NaN/inf, or text pint cannot read.
     """
     dim, si_unit, human = KINDS[kind]
-    ureg = registry()
     if isinstance(value, bool):
         raise InputError(source, field, human, value)
     if isinstance(value, (int, float)):
@@ -90,6 +130,8 @@ def to_si(value, kind: str, *, field: str, source: str | None = None, allow_bare
         if not allow_bare:
             raise InputError(source, field, human + " (the unit is missing)", value)
         return number
+    pint = _import_pint()   # loaded by _parse already
+    ureg = registry()
     try:
         q = ureg.Quantity(number, unit)
         if kind == "angle":

@@ -18,7 +18,6 @@ from functools import lru_cache
 from importlib import resources
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
 
 from reconstruct.units import FT, INCH, LB
 
@@ -99,6 +98,7 @@ def from_table(mach, cd, label: str = "Mach/Cd table", interpolation: str = "pch
         raise ValueError("Cd values must be finite and positive")
     inside = np.clip(_GRID, mach[0], mach[-1])
     if interpolation == "pchip":
+        from scipy.interpolate import PchipInterpolator  # deferred: scipy.interpolate costs 0.3-0.5 s to import
         grid = PchipInterpolator(mach, cd)(inside)
     elif interpolation == "linear":
         grid = np.interp(inside, mach, cd)
