@@ -65,6 +65,9 @@ OUTLIER_Z = 5.0
 MAX_EXCLUDED_FRACTION = 0.2
 #: Halving the RK4 step may move no compared prediction by more than this many sigmas.
 STEP_TOLERANCE_SIGMA = 1.0
+#: The forward model runs on the compiled extended point mass (reconstruct.flight.solvers.extended_point_mass_fast)
+#: where it holds the batch; False runs the numpy derivative through reconstruct.flight.integrate (the reference).
+COMPILED = True
 
 
 # ------------------------------------------------------------------------------------------------
@@ -196,6 +199,21 @@ class Evaluator:
         has_yd = np.isfinite(need_yd)
         need_asc = self._need_asc[sh]
         floor = self._floor
+        y0 = st.initial_state()
+        arrays = model.compiled() if COMPILED else "COMPILED is off"
+        if not isinstance(arrays, str):   # the compiled engine: the same integration and reading of the rows
+            from reconstruct.flight.solvers import extended_point_mass_fast as xf
+            tb = None if s.motor is None else s.motor.burn_time
+            res = xf.observe(arrays, y0, dt=self.dt, t_end=600.0,
+                             boost=None if tb is None else (tb, tb / math.ceil(tb / self.dt_boost)),
+                             need_t=need_t, need_x=need_x, need_yd=need_yd, need_asc=need_asc, floor=floor,
+                             shot=sh, config=st.config, n_configs=len(configs), obs_shot=obs.shot, kind=obs.anchor,
+                             value=obs.anchor_value(), t_shift=st.t_shift, x_scale=st.x_scale, v_scale=st.v_scale)
+            self.n_runs += 1
+            self.last_stop = (res.stop_t, res.stop_y, res.stop_event)
+            return res.pred
+        # the numpy path: for what the kernels do not hold (arrays is the reason: no numba, an unknown wind or
+        # atmosphere class) and as the reference the compiled path is tested against (tests/test_extended_compiled.py)
 
         def g_done(t, y, idx):
             g = np.minimum(t - need_t[idx], y[:, 0] - need_x[idx])
@@ -211,7 +229,6 @@ class Evaluator:
         events = [Event("done", g_done, terminal=True, direction=1),
                   Event("blowup", g_blowup, terminal=True, direction=1),
                   Event("floor", lambda t, y, idx: y[:, 1] - floor, terminal=True, direction=-1)]
-        y0 = st.initial_state()
         if s.motor is None:
             sol = integrate(model, 0.0, y0, 600.0, method="rk4", dt=self.dt, events=events, record=True)
         else:  # boost with a fine step that ends exactly at burn-out, then the coast with a coarser one

@@ -160,6 +160,13 @@ class ExtendedPointMass:
         if motor is not None:
             self.mdot = motor.propellant_mass / motor.burn_time
 
+    def compiled(self):
+        """This batch as the compiled kernels read it (reconstruct.flight.solvers.extended_point_mass_fast: the same
+        derivative, term by term), or the reason (a str) it runs on this numpy derivative instead."""
+        from reconstruct.flight.solvers import extended_point_mass_fast   # deferred: numba loads only when used
+        lift_moment_ratio(1.0)   # builds the Mach table of the spin-drift law
+        return extended_point_mass_fast.arrays_of(self, _RATIO, SPIN_DECAY_S)
+
     def mass(self, t, idx):
         if self.motor is None:
             return self.m0 / self.s.inv_mass[idx]
