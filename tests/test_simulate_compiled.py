@@ -45,3 +45,123 @@ def test_not_eligible_falls_back_to_the_reference_integrator():
     no_earth = simulate(replace(s, launch=replace(s.launch, latitude=None)))
     assert got.summary["drift_m"] - no_earth.summary["drift_m"] > 0.05
     assert got.summary["apex_m"] > no_earth.summary["apex_m"]
+
+
+# ---- the compiled path (point_mass_fast.shot_path: steps, events, output points, Mach) against the numpy integrator --
+# The same RK4 with the same step on the numpy integrator (reconstruct.flight.integrate: events by Illinois on the
+# step's Hermite, output points by Newton on the dense output): the two differ only by rounding, so events are held
+# to 1e-9 s and points to 1e-9 m.
+
+def numpy_rk4(shot):
+    """simulate's generic branch with the numpy RK4 integrator (what the compiled path replaces)."""
+    from reconstruct.flight.integrate import integrate
+    from reconstruct.flight.shot_path import muzzle_state, standard_events, to_trajectory
+    from reconstruct.flight.simulate import build_model
+    m = shot.model
+    model = build_model(shot)
+    sol = integrate(model, 0.0, muzzle_state(shot.launch.muzzle_velocity, shot.launch.quadrant_elevation), m.max_time,
+                    method="rk4", dt=m.dt, events=standard_events(shot), record=True)
+    return to_trajectory(shot, model, sol)
+
+
+def variant(qe_deg=None, h=None, **model):
+    s = load_shot(ROOT / "cases" / "shot_308_175gr.toml")
+    if qe_deg is not None:
+        s = replace(s, launch=replace(s.launch, quadrant_elevation=np.radians(qe_deg)))
+    if h is not None:
+        s = replace(s, launch=replace(s.launch, muzzle_height=h))
+    return replace_model(s, **model) if model else s
+
+
+VARIANTS = {
+    "case file (to max_range, every 100 m)": variant(),
+    "apex and level, no ground, every 50 m": variant(17.0, 0.0, step_range=50.0, max_range=None),
+    "ground before max_range": variant(-0.5, 1.5),
+    "ranges, one beyond the ground": variant(0.3, 1.5, step_range=None, ranges=(0.0, 250.0, 600.0, 5000.0),
+                                             max_range=None),
+    "zero output points": variant(0.0, 1.5, step_range=None, ranges=(5000.0,), max_range=None),
+    "every 0.25 s": variant(30.0, 0.0, step_range=None, step_time=0.25, max_range=None),
+    "every step": variant(5.0, 0.0, step_range=None, max_range=None),
+    # a 45 s flight of 22 700 steps: on the way down the rounding of the two summation orders walks past 1e-9 m
+    # (to 1.4e-9 m at 375 m height, 2e-11 relative), so its points are held to 5e-11 relative as well (RTOL below)
+    "near vertical (89.9 deg)": replace(variant(89.9, 0.0, step_range=None, step_time=1.0, max_range=None),
+                                        launch=replace(variant().launch, quadrant_elevation=np.radians(89.9),
+                                                       muzzle_height=0.0, muzzle_velocity=400.0)),
+    "near vertical, every 10 m": variant(88.0, 0.0, step_range=10.0, max_range=None),
+    "stopped at max_time": variant(10.0, 0.0, step_range=None, step_time=0.1, max_range=None, max_time=1.0),
+    "15 ms step, depressed, no ground": variant(-1.0, 0.0, dt=0.015),
+}
+RTOL = {"near vertical (89.9 deg)": 5e-11}
+TIME_KEYS = ("tof_s", "apex_t_s", "end_t_s")
+LENGTH_KEYS = ("range_m", "drift_m", "apex_m", "apex_x_m", "end_x_m", "end_y_m")
+
+
+@pytest.mark.parametrize("name", list(VARIANTS))
+def test_compiled_path_equals_the_numpy_rk4_integrator(name):
+    s = VARIANTS[name]
+    assert _compiled_eligible(s)
+    got, ref = simulate(s), numpy_rk4(s)
+    assert got.t.shape == ref.t.shape
+    np.testing.assert_allclose(got.t, ref.t, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(got.pos, ref.pos, rtol=RTOL.get(name, 0.0), atol=1e-9)
+    np.testing.assert_allclose(got.vel, ref.vel, rtol=RTOL.get(name, 0.0), atol=1e-9)
+    np.testing.assert_allclose(got.mach, ref.mach, rtol=0, atol=1e-12)
+    assert set(got.summary) == set(ref.summary)
+    for key, want in ref.summary.items():
+        have = got.summary[key]
+        if key in TIME_KEYS + LENGTH_KEYS + ("impact_velocity_mps", "impact_angle_deg"):
+            if want is None:
+                assert have is None, key
+            else:
+                assert have == pytest.approx(want, rel=RTOL.get(name, 0.0), abs=1e-9), key
+        else:
+            assert have == want, key
+    assert got.notes == ref.notes
+
+
+def test_edge_cases_are_what_their_names_say():
+    """The variants above reach the branches they are named for (so the comparison covers them)."""
+    apex = simulate(VARIANTS["apex and level, no ground, every 50 m"]).summary
+    assert apex["apex_m"] > 100 and apex["range_m"] is not None and apex["apex_x_m"] < apex["range_m"]
+    ground = simulate(VARIANTS["ground before max_range"])
+    assert ground.summary["end_y_m"] == pytest.approx(-1.5, abs=1e-9) and ground.summary["end_x_m"] < 1000
+    assert "launch.muzzle_height" in ground.summary["end"]
+    none = simulate(VARIANTS["zero output points"])
+    assert none.t.size == 0 and none.summary["unreached_ranges_m"] == [5000.0]
+    beyond = simulate(VARIANTS["ranges, one beyond the ground"])
+    assert beyond.t.size == 3 and beyond.summary["unreached_ranges_m"] == [5000.0]
+    up = simulate(VARIANTS["near vertical (89.9 deg)"])
+    assert up.summary["apex_m"] > 1000 and up.summary["range_m"] < 50 and np.all(np.diff(up.pos[:, 0]) > 0)
+    assert simulate(VARIANTS["stopped at max_time"]).notes == ["stopped at max_time 1 s"]
+
+
+def test_a_path_that_turns_back_goes_to_the_adaptive_integrator():
+    """x must grow at every step for the compiled path's range lookups; a headwind faster than the bullet turns it
+    back, and simulate then gives exactly the DOPRI5 answer."""
+    from reconstruct.physics.wind import ConstantWind
+    s = replace(variant(20.0, 0.0, step_range=None, step_time=0.5, max_range=None), wind=ConstantWind(tail=-900.0))
+    y0 = np.array([0.0, 0.0, 0.0, 792.0 * np.cos(0.35), 792.0 * np.sin(0.35), 0.0])
+    r = fast.shot_path(s.projectile, s.atmosphere, y0, dt=s.model.dt, t_max=s.model.max_time, x_max=np.inf,
+                       y_floor=0.0, mode=fast.OUT_STEP_TIME, step=0.5, wind=(-900.0, 0.0, 0.0))
+    assert r.status == 2
+    got, ref = simulate(s), simulate(replace_model(s, method="dopri5"))
+    np.testing.assert_array_equal(got.pos, ref.pos)
+    assert got.summary == ref.summary
+
+
+def test_the_cd_cell_hint_gives_the_plain_lookup_bit_for_bit():
+    """_cd_near reads Cd in the previous stage's cell or the one below without an integer conversion; for any hint
+    the value is the plain lookup's cd[i] + (m - i) slope[i] exactly (also beyond the grid, where m is clamped)."""
+    s = load_shot(ROOT / "cases" / "shot_308_175gr.toml")
+    cd = np.ascontiguousarray(s.projectile.drag.grid_cd, float)
+    slope = fast._slope_of(cd)
+    rng = np.random.default_rng(3)
+    top = cd.shape[0] - 1.000001
+    ms = np.concatenate([rng.uniform(0.0, cd.shape[0] + 5.0, 4000), np.arange(0.0, 40.0, 0.5), [top, top + 1e-7]])
+    for m in ms:
+        mm = min(m, top)
+        i = int(mm)
+        want = cd[i] + (mm - i) * slope[i]
+        for hint in {i, i + 1, max(i - 1, 0), 0, 7, cd.shape[0] - 2}:
+            got, cell, fcell = fast._cd_near(m, hint, float(hint), cd, slope)
+            assert got == want and cell == i and fcell == float(i), (m, hint)
