@@ -37,16 +37,16 @@ def draw(task):
     if e == "(none)":
         scen = "range" if k % 2 == 0 else "tracking"
         case, res = run_case(None, seed, scenario=scen)
-        ok_n = not res["selected"]
+        ok_n = not res.selected
         ok_r = ok_n
-        extra = len(res["selected"])
+        extra = len(res.selected)
     else:
         case, res = run_case(e, seed)
         ok_n = named(res, e)
         ok_r, msg = recovered(case, res, e) if ok_n else (False, "not named")
-        extra = len([s for s in res["selected"] if s != e and not (e == "air_density" and s == "drag_scale")])
+        extra = len([s for s in res.selected if s != e and not (e == "air_density" and s == "drag_scale")])
         if not ok_r:
-            fail = f"seed {seed}: {res['selected']} {msg}"
+            fail = f"seed {seed}: {res.selected} {msg}"
     return bool(ok_n), bool(ok_r), extra, time.time() - t0, fail
 
 
