@@ -105,6 +105,7 @@ def simulate(
     from reconstruct.flight.simulate import flat_fire_departure, simulate as run  # deferred: heavy (the library and scipy load only for the command that runs)
 
     from reconstruct.output.outputs import OutputSet  # deferred: heavy (the library and scipy load only for the command that runs)
+    cli_common.announce_compiles()
     outs = OutputSet("simulate")   # from here on every file read counts as an input no output may replace
     try:
         src = "command line"
@@ -323,6 +324,7 @@ def validate(json_out: bool = typer.Option(False, "--json", help="print one JSON
     from reconstruct.output import report  # deferred: heavy (the library and scipy load only for the command that runs)
     from reconstruct.validation.group import print_results  # deferred: heavy (the library and scipy load only for the command that runs)
     from reconstruct.validation.validate import run_all  # deferred: heavy (the library and scipy load only for the command that runs)
+    cli_common.announce_compiles()
     try:  # an unknown or empty --only, a missing or damaged reference file (named), a bad --workers / --scheduler
         results = run_all(only=only, progress=cli_common.err, diagnose=not no_diagnosis, workers=workers, scheduler=scheduler)
     except InputError as exc:
@@ -424,5 +426,29 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run() -> None:  # pragma: no cover - the console script
-    sys.exit(main())
+    exit_without_teardown(main())
+
+
+def exit_without_teardown(code: int) -> None:
+    """End the process as the interpreter would, less its teardown of every module: once numba, scipy and pint are
+    loaded that teardown costs 0.3-0.6 s of CPU and produces nothing. What a teardown would still do is done here:
+    the output streams are flushed, non-daemon threads joined and the atexit handlers run (rerun's flush, dask's
+    cluster shutdown, multiprocessing's children, tempfile's finalizers); outputs are committed before main returns."""
+    import atexit
+    import threading
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except Exception:  # a closed pipe (`reconstruct ... | head`): nothing more can be said there
+            pass
+    shutdown = getattr(threading, "_shutdown", None)   # the interpreter's own first step at exit
+    if shutdown is not None:
+        shutdown()
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):   # what the handlers printed
+        try:
+            stream.flush()
+        except Exception:
+            pass
+    os._exit(code if isinstance(code, int) else 1)
 

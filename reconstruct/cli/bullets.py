@@ -8,10 +8,6 @@ from pathlib import Path
 from typing import List, Optional
 
 import typer
-from rich import box
-from rich.console import Console
-from rich.markup import escape
-from rich.table import Table
 
 from reconstruct.cli import common as cli_common
 from reconstruct.errors import InputError
@@ -23,15 +19,19 @@ bullets_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, context_s
 WIDE = 140  # columns from which the table also shows names and aliases
 
 
-def _table_console() -> Console:
+def _table_console():
     """The table follows the terminal's width; off a terminal, $COLUMNS (default 80), never 10 000 columns."""
+    from rich.console import Console  # deferred: Rich loads for the table, not for --help
     out = cli_common.out
     width = out.width if out.is_terminal else shutil.get_terminal_size((80, 24)).columns
     return Console(file=sys.stdout, width=width, soft_wrap=False, highlight=False)
 
 
-def bullets_table(rows: list[dict], width: int) -> Table:
+def bullets_table(rows: list[dict], width: int):
     """The list as a table that fits ``width`` columns without breaking an id inside a word."""
+    from rich import box  # deferred: Rich loads for the table, not for --help
+    from rich.markup import escape
+    from rich.table import Table
     t = Table(title=f"bullet database — {len(rows)} bullets", box=box.SIMPLE_HEAD, pad_edge=False,
               show_edge=False, padding=0)
     wide = width >= WIDE

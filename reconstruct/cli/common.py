@@ -15,8 +15,6 @@ import json
 import sys
 
 import typer
-from rich.console import Console
-from rich.markup import escape
 
 from reconstruct.errors import InputError
 
@@ -28,15 +26,26 @@ EXIT_SIGINT = 130
 EXIT_SIGTERM = 143
 
 
-def _console(stderr: bool) -> Console:
+def _console(stderr: bool):
+    from rich.console import Console  # deferred: Rich loads on the first print, not for --help
     stream = sys.stderr if stderr else sys.stdout
     tty = stream.isatty()
     # Off a terminal Rich would wrap at 80 columns; a long error must stay one line for grep and logs.
     return Console(stderr=stderr, soft_wrap=not tty, width=None if tty else 10_000)
 
 
-out = _console(False)
-err = _console(True)
+def __getattr__(name: str):
+    """``out`` (stdout) and ``err`` (stderr), the shared Rich consoles: made on first use, then plain attributes."""
+    if name in ("out", "err"):
+        console = _console(name == "err")
+        globals()[name] = console
+        return console
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _shared(name: str):
+    return getattr(sys.modules[__name__], name)   # through __getattr__ the first time
+
 
 # Set by the --debug flag of the main callback: show tracebacks of internal errors.
 state = {"debug": False}
@@ -57,11 +66,13 @@ def print_json_error(exc: BaseException, kind: str = "input", code: int = EXIT_I
 
 def say_error(message: str) -> None:
     """One error line on stderr; the message is printed literally ([solver] stays [solver])."""
-    err.print(f"[bold red]error:[/] {escape(str(message))}", highlight=False)
+    from rich.markup import escape
+    _shared("err").print(f"[bold red]error:[/] {escape(str(message))}", highlight=False)
 
 
 def say_warning(message: str) -> None:
-    err.print(f"[yellow]warning:[/] {escape(str(message))}", highlight=False)
+    from rich.markup import escape
+    _shared("err").print(f"[yellow]warning:[/] {escape(str(message))}", highlight=False)
 
 
 def fail(exc: BaseException | str, code: int = EXIT_INPUT, *, json_out: bool = False, kind: str = "input"):
@@ -70,3 +81,37 @@ def fail(exc: BaseException | str, code: int = EXIT_INPUT, *, json_out: bool = F
     if json_out:
         print_json_error(exc if isinstance(exc, BaseException) else ValueError(exc), kind, code)
     raise typer.Exit(code)
+
+
+_compile_notice = None
+
+
+def announce_compiles() -> None:
+    """From now on, say on stderr when a numba kernel is compiled rather than loaded from its disk cache: the first
+    run after an install or an update of the code compiles for seconds (every kernel is ``cache=True``; later runs
+    load it in milliseconds), and a user should know why this run is slow. Call it in a command that runs compiled
+    kernels, once its arguments are parsed; it imports numba (a command that uses the kernels imports it anyway)."""
+    global _compile_notice
+    if _compile_notice is not None:
+        return
+    try:
+        from numba.core import event
+    except Exception:  # no numba: the numpy engine, nothing is compiled
+        return
+
+    class CompileNotice(event.Listener):
+        depth = 0
+
+        def on_start(self, ev):
+            if self.depth == 0:   # a kernel's callees compile inside it: one line for the kernel
+                disp = ev.data["dispatcher"]
+                name = f"{disp.py_func.__module__}.{disp.py_func.__qualname__}".removeprefix("reconstruct.")
+                print(f"compiling {name} (first run after an install or update; cached for later runs) ...",
+                      file=sys.stderr, flush=True)
+            self.depth += 1
+
+        def on_end(self, ev):
+            self.depth -= 1
+
+    _compile_notice = CompileNotice()
+    event.register("numba:compile", _compile_notice)

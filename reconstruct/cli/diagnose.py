@@ -35,6 +35,7 @@ def run_diagnose(session_file: Path, *, json_out=False, rrd=None, report=None, m
     from reconstruct.output.outputs import OutputSet  # deferred: heavy (the library and scipy load only for the command that runs)
 
     check_threshold(threshold)      # nan, inf, 0, -1: refused before anything runs
+    cli_common.announce_compiles()
     # all or nothing (outputs.py); from here on every file read counts as an input no output may replace
     with OutputSet("diagnose") as outs:
         ses = load_session(session_file)

@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import typer
-from rich.markup import escape
 
 from reconstruct.cli import common as cli_common
 from reconstruct.errors import InputError
@@ -21,6 +20,7 @@ def examples(
     """Copy the example cases, shots and sessions (with their CSVs and data files) into DIR to edit and run."""
     from reconstruct.output import report  # deferred: heavy (the library and scipy load only for the command that runs)
     from reconstruct.inputs.examples import copy_examples  # deferred: heavy (the library and scipy load only for the command that runs)
+    from rich.markup import escape  # deferred: Rich loads when printing, not for --help
     try:
         written = copy_examples(target, force=force)
     except FileExistsError as exc:

@@ -33,6 +33,7 @@ def firing_table(
     from reconstruct.output.outputs import OutputSet  # deferred: heavy (the library and scipy load only for the command that runs)
 
     out, err = cli_common.out, cli_common.err
+    cli_common.announce_compiles()
     outs = OutputSet("firing-table")   # from here on every file read counts as an input no output may replace
     try:
         check_scaleout(workers, scheduler)   # before any work: a bad --workers / --scheduler, or no dask installed

@@ -11,19 +11,16 @@ import io
 import os
 import sys
 from pathlib import Path
-from typing import Optional
+from typing import TYPE_CHECKING, Optional
 from urllib.parse import quote
 
-import numpy as np
 import typer
-from rich.console import Console
-from rich.table import Table
-from rich.markup import escape
 
 from reconstruct.errors import InputError
-from reconstruct.output.figures import FIGURE_FILES, SCENE_FIGURE_FILES   # names only: matplotlib loads when figures are drawn
 from reconstruct.cli import common as cli_common
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+if TYPE_CHECKING:  # numpy, Rich and the figures' module load when the command runs, not for --help
+    from rich.console import Console
 
 MODELS = ("point-mass", "mpm", "6dof")
 CSV_COLUMNS = ["e_m", "n_m", "u_m", "weight", "branch", "sample", "range_m", "muzzle_height_m",
@@ -32,6 +29,7 @@ CSV_COLUMNS = ["e_m", "n_m", "u_m", "weight", "branch", "sample", "range_m", "mu
 
 
 def samples_csv(res) -> str:
+    import numpy as np
     sol = res.solutions
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
@@ -92,6 +90,10 @@ def run_solve(case_file: Path, *, samples=None, seed=None, model="point-mass", r
     from reconstruct.output.case_report import markdown  # deferred: heavy (the library and scipy load only for the command that runs)
     from reconstruct.inverse import solve  # deferred: heavy (the library and scipy load only for the command that runs)
     from reconstruct.inputs.scene import load_case  # deferred: heavy (the library and scipy load only for the command that runs)
+    from reconstruct.output.figures import FIGURE_FILES, SCENE_FIGURE_FILES   # names only: matplotlib loads when figures are drawn
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+    cli_common.announce_compiles()
 
     out = console_out or Console()
     err = console_err or cli_common.err   # one line per error off a terminal, not wrapped at 80 columns
@@ -322,6 +324,8 @@ def _run_scene(case, samples, seed, progress, bar, outs, report_md, json_out, co
 
 
 def _print_scene(out: Console, sc):
+    from rich.markup import escape
+    from rich.table import Table
     s = sc.summary
     o = s["origin"]
     out.print(f"[bold]{escape(sc.case.title)}[/] ({escape(sc.case.id)}) — {len(s['paths'])} bullet paths")
@@ -358,6 +362,8 @@ def _print_scene(out: Console, sc):
 
 
 def _print(out: Console, res):
+    from rich.markup import escape
+    from rich.table import Table
     s = res.summary
     what = (f"one of {len(s['bullets'])} possible bullets" if s.get("bullets") else s["projectile"]["name"])
     out.print(f"[bold]{res.case.title}[/] ({res.case.id}) — {what}")
