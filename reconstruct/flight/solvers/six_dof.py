@@ -124,6 +124,12 @@ class SixDof:
     def coefficients(self, mach):
         return aeromod.AeroSet.lookup_packed(self.grid, self.vals, mach)
 
+    def axis(self, y):
+        """x_b, the body axis (N, 3): the first of kinematics() alone."""
+        th, ps = y[:, 7], y[:, 8]
+        ct = np.cos(th)
+        return np.stack([ct * np.cos(ps), np.sin(th), ct * np.sin(ps)], 1)
+
     def kinematics(self, y):
         th, ps = y[:, 7], y[:, 8]
         ct, st, cp, sp = np.cos(th), np.sin(th), np.cos(ps), np.sin(ps)
@@ -140,10 +146,14 @@ class SixDof:
         return u
 
     def alpha_total(self, y, idx=None):
-        xb, _, _ = self.kinematics(y)
+        return self.air_and_attack(y, idx)[2]
+
+    def air_and_attack(self, y, idx=None):
+        """(air velocity (N, 3), its magnitude (N,), total angle of attack (N,) rad) in one pass over the states."""
+        xb = self.axis(y)
         u = self.air_velocity(y, idx)
         V = np.linalg.norm(u, axis=1)
-        return np.arccos(np.clip(np.einsum("ij,ij->i", u, xb) / V, -1.0, 1.0))
+        return u, V, np.arccos(np.clip(np.einsum("ij,ij->i", u, xb) / V, -1.0, 1.0))
 
     def mach(self, y, idx=None):
         _, a = self._atm(y[:, 1])
@@ -194,7 +204,7 @@ class SixDof:
 # ---------------------------------------------------------------------------------------------------
 # numba engine: the same equations, scalar, inside a compiled RK4 loop
 # ---------------------------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _seg(grid, x):
     n = grid.size
     if x <= grid[0] or n == 1:
@@ -211,7 +221,7 @@ def _seg(grid, x):
     return lo, (x - grid[lo]) / (grid[lo + 1] - grid[lo])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _yaw_row(A2, V, j, a2):
     K = A2.shape[1]
     if a2 <= A2[j, 0]:
@@ -223,7 +233,7 @@ def _yaw_row(A2, V, j, a2):
     return V[j, K - 1]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _yaw_nb(M, A2, V, mach, a2):
     j, f = _seg(M, mach)
     v0 = _yaw_row(A2, V, j, a2)
@@ -232,8 +242,10 @@ def _yaw_nb(M, A2, V, mach, a2):
     return v0 + f * (_yaw_row(A2, V, j + 1, a2) - v0)
 
 
-@njit(cache=True)
-def _deriv_nb(y, dy, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec):
+@njit(cache=True, inline="always")
+def _deriv_nb(y, D, j, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec):
+    """The derivative of the state y into row j of D (inlined where it is called: the tables are then not
+    reference-counted per call, which cost a quarter of the step)."""
     m, d, S, ix, iy, g = P[0], P[1], P[2], P[3], P[4], P[5]
     th, ps = y[7], y[8]
     ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ps), math.sin(ps)
@@ -309,17 +321,17 @@ def _deriv_nb(y, dy, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wve
     fd = -qd * cd * V
     fl = qd * cl
     fm = qd * d * p * cnpa
-    dy[0] = y[3]
-    dy[1] = y[4]
-    dy[2] = y[5]
-    dy[3] = (fd * u0 + fl * (V2 * x0 - ux * u0) + fm * c0) / m
-    dy[4] = (fd * u1 + fl * (V2 * x1 - ux * u1) + fm * c1) / m - g
-    dy[5] = (fd * u2 + fl * (V2 * x2 - ux * u2) + fm * c2) / m
+    D[j, 0] = y[3]
+    D[j, 1] = y[4]
+    D[j, 2] = y[5]
+    D[j, 3] = (fd * u0 + fl * (V2 * x0 - ux * u0) + fm * c0) / m
+    D[j, 4] = (fd * u1 + fl * (V2 * x1 - ux * u1) + fm * c1) / m - g
+    D[j, 5] = (fd * u2 + fl * (V2 * x2 - ux * u2) + fm * c2) / m
     if P[9] > 0.0:
         o0, o1, o2 = P[6], P[7], P[8]
-        dy[3] -= 2.0 * (o1 * y[5] - o2 * y[4])
-        dy[4] -= 2.0 * (o2 * y[3] - o0 * y[5])
-        dy[5] -= 2.0 * (o0 * y[4] - o1 * y[3])
+        D[j, 3] -= 2.0 * (o1 * y[5] - o2 * y[4])
+        D[j, 4] -= 2.0 * (o2 * y[3] - o0 * y[5])
+        D[j, 5] -= 2.0 * (o0 * y[4] - o1 * y[3])
     mo = -qd * d * cma * V
     mq = qd * d * d * cmq * V
     mp = qd * d * d * clp * V * p
@@ -334,12 +346,12 @@ def _deriv_nb(y, dy, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wve
     My = M0 * j0 + M2 * j2
     Mz = M0 * k0 + M1 * k1 + M2 * k2
     tt = math.tan(th)
-    dy[6] = p + r * tt
-    dy[7] = q
-    dy[8] = r / ct
-    dy[9] = Mx / ix
-    dy[10] = My / iy - (ix / iy) * p * r - r * r * tt
-    dy[11] = Mz / iy + (ix / iy) * p * q + q * r * tt
+    D[j, 6] = p + r * tt
+    D[j, 7] = q
+    D[j, 8] = r / ct
+    D[j, 9] = Mx / ix
+    D[j, 10] = My / iy - (ix / iy) * p * r - r * r * tt
+    D[j, 11] = Mz / iy + (ix / iy) * p * q + q * r * tt
 
 
 @njit(cache=True)
@@ -371,54 +383,59 @@ def _root(y0, f0, y1, f1, h, comp, offset, tmp):
 
 @njit(cache=True)
 def _run_one(y0, dt, t_max, x_max, h_ground, record, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec,
-             ev_t, ev_y):
+             ev_t, ev_y, cap0=1024):
     """RK4 from y0 until ground / max range / t_max. ev_t (3,), ev_y (3, 12): level, apex, end.
-    Returns (status, n_rec, ts, ys, fs); status 1 ground, 2 max range, 0 t_max, -2 non-finite."""
+    ``record``: 0 nothing, 1 the time and state of every step, 2 also its derivative (for the Hermite dense output);
+    ``cap0`` rows are allocated first (the expected step count: fewer copies as the record grows).
+    Returns (status, n_rec, ts, ys, fs); status 1 ground, 2 max range, 0 t_max, -2 non-finite.
+    One derivative call site in the step loop (inlined: the tables are not reference-counted per call)."""
     k = y0.size
     y = y0.copy()
-    f0 = np.empty(k)
-    k2 = np.empty(k)
-    k3 = np.empty(k)
-    k4 = np.empty(k)
-    f1 = np.empty(k)
+    K = np.empty((5, k))     # the derivative at the step's start (f0), at the three stages (k2, k3, k4), at its end (f1)
+    f0 = K[0]
+    f1 = K[4]
     yt = np.empty(k)
     y1 = np.empty(k)
     tmp = np.empty(k)
-    cap = 1024 if record else 1
+    cap = max(cap0, 16) if record else 1
+    fcap = cap if record == 2 else 1
     ts = np.empty(cap)
     ys = np.empty((cap, k))
-    fs = np.empty((cap, k))
-    _deriv_nb(y, f0, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec)
+    fs = np.empty((fcap, k))
+    _deriv_nb(y, K, 0, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec)
     n = 0
     t = 0.0
     if record:
         ts[0] = t
-        ys[0] = y
-        fs[0] = f0
+        for c in range(k):
+            ys[0, c] = y[c]
+        if record == 2:
+            for c in range(k):
+                fs[0, c] = f0[c]
         n = 1
     for c in range(3):
         ev_t[c] = np.nan
     status = 0
     while t < t_max - 1e-12:
         h = dt if t + dt <= t_max else t_max - t
-        for c in range(k):
-            yt[c] = y[c] + 0.5 * h * f0[c]
-        _deriv_nb(yt, k2, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec)
-        for c in range(k):
-            yt[c] = y[c] + 0.5 * h * k2[c]
-        _deriv_nb(yt, k3, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec)
-        for c in range(k):
-            yt[c] = y[c] + h * k3[c]
-        _deriv_nb(yt, k4, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec)
         ok = True
-        for c in range(k):
-            y1[c] = y[c] + h / 6.0 * (f0[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c])
-            if not math.isfinite(y1[c]):
-                ok = False
+        for s in range(4):
+            if s < 3:      # the stages: y + h/2 f0, y + h/2 k2, y + h k3
+                hs = h if s == 2 else 0.5 * h
+                for c in range(k):
+                    yt[c] = y[c] + hs * K[s, c]
+            else:          # the step's end, and its derivative f1 (the next step's f0)
+                for c in range(k):
+                    y1[c] = y[c] + h / 6.0 * (K[0, c] + 2.0 * K[1, c] + 2.0 * K[2, c] + K[3, c])
+                    if not math.isfinite(y1[c]):
+                        ok = False
+                    yt[c] = y1[c]
+                if not ok:
+                    break
+            _deriv_nb(yt, K, s + 1, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec)
         if not ok:
             status = -2
             break
-        _deriv_nb(y1, f1, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec)
         stop = -1.0
         # level: height back to the muzzle's (falling)
         if math.isnan(ev_t[0]) and y[1] > 0.0 and y1[1] <= 0.0:
@@ -445,7 +462,7 @@ def _run_one(y0, dt, t_max, x_max, h_ground, record, P, grid, vals, mM, mA, mV, 
             # the last recorded step ends at the stop point (its end derivative from the rhs there)
             for c in range(k):
                 y1[c] = tmp[c]
-            _deriv_nb(y1, f1, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec)
+            _deriv_nb(y1, K, 4, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec)
             t = t_stop
         else:
             t = t + h
@@ -454,14 +471,19 @@ def _run_one(y0, dt, t_max, x_max, h_ground, record, P, grid, vals, mM, mA, mV, 
                 cap2 = cap * 2
                 ts2 = np.empty(cap2)
                 ys2 = np.empty((cap2, k))
-                fs2 = np.empty((cap2, k))
                 ts2[:n] = ts[:n]
                 ys2[:n] = ys[:n]
-                fs2[:n] = fs[:n]
-                ts, ys, fs, cap = ts2, ys2, fs2, cap2
+                ts, ys, cap = ts2, ys2, cap2
+                if record == 2:
+                    fs2 = np.empty((cap2, k))
+                    fs2[:n] = fs[:n]
+                    fs = fs2
             ts[n] = t
-            ys[n] = y1
-            fs[n] = f1
+            for c in range(k):
+                ys[n, c] = y1[c]
+            if record == 2:
+                for c in range(k):
+                    fs[n, c] = f1[c]
             n += 1
         for c in range(k):
             y[c] = y1[c]
@@ -480,7 +502,7 @@ def _run_batch(Y0, dt, t_max, x_max, h_ground, P, grid, vals, mM, mA, mV, nM, nA
     EV_Y = np.empty((N, 3, k))
     ST = np.empty(N, np.int64)
     for i in range(N):
-        st, n, ts, ys, fs = _run_one(Y0[i], dt, t_max, x_max, h_ground, False, P, grid, vals, mM, mA, mV,
+        st, n, ts, ys, fs = _run_one(Y0[i], dt, t_max, x_max, h_ground, 0, P, grid, vals, mM, mA, mV,
                                      nM, nA, nV, rho_t, a_t, wst, wvec, EV_T[i], EV_Y[i])
         ST[i] = st
     return ST, EV_T, EV_Y
@@ -593,8 +615,19 @@ class _Dense:
         return h00 * self.ys[j] + h10 * hh * self.fs[j] + h01 * self.ys[j + 1] + h11 * hh * self.fs[j + 1]
 
 
-def run(r: SixDofRun, engine: str = "auto", record: bool = True):
-    """Integrate one trajectory: (status, events dict name -> (t, y) or None, dense or None, t_end, y_end, rhs)."""
+def _expected_steps(r: SixDofRun) -> int:
+    """Rows to allocate first for the record of every step: to max_range at twice the muzzle's time (a bullet at
+    1000 m has lost about half its speed), else 1024 (the record doubles as it grows)."""
+    vx = abs(float(r.y0[0, 3]))
+    if r.x_max > 0 and vx > 0:
+        return int(min(2.0 * r.x_max / (vx * r.dt), r.t_max / r.dt, 1 << 17)) + 16
+    return 1024
+
+
+def run(r: SixDofRun, engine: str = "auto", record: bool = True, dense: bool = True):
+    """Integrate one trajectory: (status, events dict name -> (t, y) or None, dense or None, t_end, y_end, rhs, ts, ys).
+    ``record``: keep every step (ts, ys); ``dense``: also the Hermite dense output between them (the steps'
+    derivatives are kept for it)."""
     rhs = SixDof(r.aero, r.mass, r.env)
     if engine == "auto":
         engine = "numba" if HAVE_NUMBA else "numpy"
@@ -603,9 +636,10 @@ def run(r: SixDofRun, engine: str = "auto", record: bool = True):
             raise RuntimeError("numba is not installed; use engine='numpy'")
         ev_t = np.empty(3)
         ev_y = np.empty((3, 12))
-        st, n, ts, ys, fs = _run_one(r.y0[0], r.dt, r.t_max, r.x_max, r.h_ground, record,
-                                     *_pack(r.aero, r.mass, r.env), ev_t, ev_y)
-        dense = _Dense(ts[:n], ys[:n], fs[:n]) if record else None
+        mode = (2 if dense else 1) if record else 0
+        st, n, ts, ys, fs = _run_one(r.y0[0], r.dt, r.t_max, r.x_max, r.h_ground, mode,
+                                     *_pack(r.aero, r.mass, r.env), ev_t, ev_y, _expected_steps(r) if record else 1)
+        dense = _Dense(ts[:n], ys[:n], fs[:n]) if record and dense else None
         ev = {name: ((ev_t[c], ev_y[c]) if np.isfinite(ev_t[c]) else None) for c, name in enumerate(("level", "apex"))}
         return st, ev, dense, float(ev_t[2]), ev_y[2].copy(), rhs, (ts[:n] if record else None), (ys[:n] if record else None)
     if engine != "numpy":
@@ -631,10 +665,10 @@ def run(r: SixDofRun, engine: str = "auto", record: bool = True):
     return st, ev, dense, float(sol.t[0]), sol.y[0].copy(), rhs, ts, ys
 
 
-def extras(rhs: SixDof, states: np.ndarray) -> dict:
-    """Per-point output columns: total angle of attack, spin, Euler angles, yaw components (deg, rev/s)."""
-    at = rhs.alpha_total(states)
-    v = rhs.air_velocity(states)
+def extras(rhs: SixDof, states: np.ndarray, air=None) -> dict:
+    """Per-point output columns: total angle of attack, spin, Euler angles, yaw components (deg, rev/s).
+    ``air``: rhs.air_and_attack(states) when the caller has it already."""
+    v, _, at = air if air is not None else rhs.air_and_attack(states)
     path_el = np.arctan2(v[:, 1], np.hypot(v[:, 0], v[:, 2]))
     path_az = np.arctan2(v[:, 2], v[:, 0])
     return {
@@ -653,10 +687,13 @@ def extras(rhs: SixDof, states: np.ndarray) -> dict:
 def first_max(t, values):
     """First local maximum of a sampled signal: (t, value) or (nan, nan)."""
     v = np.asarray(values)
-    for i in range(1, v.size - 1):
-        if v[i] >= v[i - 1] and v[i] > v[i + 1]:
-            return float(t[i]), float(v[i])
-    return math.nan, math.nan
+    if v.size < 3:
+        return math.nan, math.nan
+    peaks = np.flatnonzero((v[1:-1] >= v[:-2]) & (v[1:-1] > v[2:]))
+    if peaks.size == 0:
+        return math.nan, math.nan
+    i = int(peaks[0]) + 1
+    return float(t[i]), float(v[i])
 
 
 def simulate_6dof(shot, aero=None, *, muzzle_yaw=None, muzzle_yaw_rate=None, spin=None, dt=None,
@@ -669,8 +706,8 @@ def simulate_6dof(shot, aero=None, *, muzzle_yaw=None, muzzle_yaw_rate=None, spi
     """
     r = prepare(shot, aero, muzzle_yaw=muzzle_yaw, muzzle_yaw_rate=muzzle_yaw_rate, spin=spin, dt=dt,
                 steps_per_cycle=steps_per_cycle, max_time=max_time)
-    st, ev, dense, t_end, y_end, rhs, ts, ys = run(r, engine)
     m = shot.model
+    st, ev, dense, t_end, y_end, rhs, ts, ys = run(r, engine, dense=bool(m.ranges or m.step_range or m.step_time))
     if m.ranges:
         times = _times_at_x(dense, ts, ys, np.array([x for x in m.ranges if x <= ys[-1, 0] + 1e-9]))
     elif m.step_range:
@@ -682,7 +719,8 @@ def simulate_6dof(shot, aero=None, *, muzzle_yaw=None, muzzle_yaw_rate=None, spi
     states = dense(times) if times is not ts else ys
     summary = summarize(ev["level"], ev["apex"], t_end, y_end)
     # yaw history on the recorded steps (every RK4 step: the fast mode is resolved there)
-    at_steps = np.degrees(rhs.alpha_total(ys))
+    air_steps = rhs.air_and_attack(ys)
+    at_steps = np.degrees(air_steps[2])
     tf, vf = first_max(ts, at_steps)
     rho0, a0 = r.env.rho, r.env.a
     i0 = int(round((0.0 - r.env.z0) / r.env.dz))
@@ -698,9 +736,10 @@ def simulate_6dof(shot, aero=None, *, muzzle_yaw=None, muzzle_yaw_rate=None, spi
         notes.append("integration became non-finite (tumbling or an unresolved step)")
     if at_steps.max() > 20.0:
         notes.append(f"total yaw reached {at_steps.max():.1f} deg: beyond the coefficient tables' yaw range")
+    air = air_steps if states is ys else rhs.air_and_attack(states)   # every step is an output point: one pass
     _, a_out = rhs._atm(states[:, 1])
-    mach = np.linalg.norm(rhs.air_velocity(states), axis=1) / a_out
-    return Trajectory(times, states[:, 0:3], states[:, 3:6], mach, summary, "6dof", extra=extras(rhs, states),
+    mach = air[1] / a_out
+    return Trajectory(times, states[:, 0:3], states[:, 3:6], mach, summary, "6dof", extra=extras(rhs, states, air),
                       notes=notes)
 
 
