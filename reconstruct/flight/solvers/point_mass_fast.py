@@ -2,12 +2,19 @@
 
 Same physics as :class:`reconstruct.flight.solvers.point_mass.PointMass` (drag on the air-relative
 velocity, gravity, constant wind; no Coriolis), same tables (the drag curve's fine Mach grid and
-the atmosphere sampled on a fine height grid), but compiled with numba and advancing blocks of
-trajectories in lock-step so the compiler vectorises across them. It returns the state where each
-trajectory crosses given downrange stations (cubic Hermite inside the step, as the numpy
-integrator does). The derivative is written once (``_acceleration``, inlined into both kernels);
-tests/test_one_derivative.py holds it against PointMass's, tests/test_point_mass_fast.py the paths against
-the numpy integrator.
+the atmosphere sampled on a fine height grid), but compiled with numba. Three kinds of kernel:
+
+* batches (``crossings``): blocks of trajectories in lock-step, structure of arrays, so the compiler vectorises
+  across them (``_block_stage``, throughput-bound); the state where each trajectory crosses given downrange stations
+  (cubic Hermite inside the step, as the numpy integrator does);
+* one trajectory (``path``, ``shot_path`` for simulate: events and output points too): ``_rk4_step`` in registers,
+  arranged for the latency of one dependent chain;
+* the inverse solver's backward paths to a speed (``to_speed``), with Coriolis and per-trajectory parameters.
+
+The derivative is written once (``_acceleration`` and its air lookup ``_air``, inlined into the kernels; the batch
+and one-trajectory kernels compute the same terms in an order suited to them, stated where they do);
+tests/test_one_derivative.py holds it against PointMass's, tests/test_point_mass_fast.py and
+tests/test_simulate_compiled.py the paths against the numpy integrator.
 
 Without numba the numpy integrator does the same work (slower); ``available()`` tells.
 """
@@ -71,92 +78,162 @@ else:  # pragma: no cover
     _air, _acceleration = _air_py, _acceleration_py
 
 
-def _kernel_py(y0, dt, stations, x_stop, t_max, cd_grid, rho_tab, a_tab, alt0, k0, wind, g, out_t, out_y):
+def _block_air_cells_py(hy, alt0, air, C):
+    """Per trajectory of a block, the air table's cell at heights ``hy`` as straight lines in the table coordinate
+    u = (h + alt0) / ALT_STEP: density = C[0] + u C[1], 1 / (a GRID_STEP) = C[2] + u C[3]. Read once per step (at
+    the first stage) and used by all four: within one cell this is the table's own interpolation; a stage that has
+    moved into the next cell (a few centimetres of a 5 m cell at flat fire) extends the line, which differs from the
+    next cell's by the table's curvature, ~1e-9 relative."""
+    top = air.shape[0] - 1.000001
+    for j in range(hy.shape[0]):
+        k = int(min(max((hy[j] + alt0) * (1.0 / ALT_STEP), 0.0), top))
+        C[0, j] = air[k, 0] - k * air[k, 1]
+        C[1, j] = air[k, 1]
+        C[2, j] = air[k, 2] - k * air[k, 3]
+        C[3, j] = air[k, 3]
+
+
+def _block_stage_py(w, keep, wt, S, T, A, Sn, wx, wy, wz, g, k0, alt0, top, C, cdt, W, I):
+    """One RK4 stage of a block (arrays (component, trajectory)): the stage's input y + w K from the state ``S`` and
+    the previous stage's velocities ``T`` (rows 1-3; row 0 the height) and accelerations ``A``, its derivative
+    (_acceleration's physics, the air from _block_air_cells' lines ``C``, Cd from the table ``cdt``) into ``T`` and
+    ``A``, and the RK4 sum Sn = keep Sn + wt K (keep 0 at the first stage, where w = 0). In two loops the compiler
+    vectorises, around the one with the Cd table's reads (indexed loads keep a loop scalar). ``W`` (3, B) and ``I``
+    (B,) are scratch; T and A hold finite numbers before the first stage (w K is then exactly 0)."""
+    rho, cd, v = W[0], W[1], W[2]
+    ctop = cdt.shape[0] - 1.000001
+    for j in range(S.shape[1]):
+        hy = S[1, j] + w * T[2, j]        # height: the previous stage's vertical speed
+        vx = S[3, j] + w * A[0, j]
+        vy = S[4, j] + w * A[1, j]
+        vz = S[5, j] + w * A[2, j]
+        T[0, j] = hy
+        T[1, j] = vx
+        T[2, j] = vy
+        T[3, j] = vz
+        u = min(max((hy + alt0) * (1.0 / ALT_STEP), 0.0), top)
+        rho[j] = C[0, j] + u * C[1, j]
+        ux = vx - wx
+        uy = vy - wy
+        uz = vz - wz
+        v[j] = np.sqrt(ux * ux + uy * uy + uz * uz)
+        m = min(v[j] * (C[2, j] + u * C[3, j]), ctop)
+        I[j] = int(m)
+        cd[j] = m - I[j]
+    for j in range(S.shape[1]):
+        k = I[j]
+        cd[j] = cdt[k, 0] + cd[j] * cdt[k, 1]
+    for j in range(S.shape[1]):
+        kk = k0 * rho[j] * cd[j] * v[j]
+        ax = -kk * (T[1, j] - wx)
+        ay = -kk * (T[2, j] - wy) - g
+        az = -kk * (T[3, j] - wz)
+        A[0, j] = ax
+        A[1, j] = ay
+        A[2, j] = az
+        Sn[0, j] = keep * Sn[0, j] + wt * T[1, j]
+        Sn[1, j] = keep * Sn[1, j] + wt * T[2, j]
+        Sn[2, j] = keep * Sn[2, j] + wt * T[3, j]
+        Sn[3, j] = keep * Sn[3, j] + wt * ax
+        Sn[4, j] = keep * Sn[4, j] + wt * ay
+        Sn[5, j] = keep * Sn[5, j] + wt * az
+
+
+def _block_tables(cd_grid, rho_tab, a_tab):
+    """The block kernel's tables: air (n, 4) = density, its increment, 1 / (a GRID_STEP), its increment per ALT_STEP
+    cell; Cd (m, 2) = value, increment per GRID_STEP cell (the last increments 0). The reciprocal is interpolated
+    linearly in place of a: over a 5 m cell they differ by ~4e-10 relative (the second-order term of 1/a)."""
+    inv = 1.0 / (a_tab * GRID_STEP)
+    air = np.empty((rho_tab.shape[0], 4))
+    air[:, 0], air[:, 2] = rho_tab, inv
+    air[:, 1], air[:, 3] = np.append(np.diff(rho_tab), 0.0), np.append(np.diff(inv), 0.0)
+    cdt = np.empty((cd_grid.shape[0], 2))
+    cdt[:, 0], cdt[:, 1] = cd_grid, np.append(np.diff(cd_grid), 0.0)
+    return air, cdt
+
+
+def _kernel_py(y0, dt, stations, x_stop, t_max, cdt, air, alt0, k0, wind, g, out_t, out_y):
+    """Blocks of BLOCK trajectories in lock-step, structure of arrays (component, trajectory), so every loop over a
+    block's trajectories is one vector loop: the RK4 stages (y + w K, then y + dt/6 (K1 + 2 K2 + 2 K3 + K4), as
+    _rk4_step's plain form) through _block_stage, then the stations each trajectory crossed in the step (Newton
+    on the cubic Hermite in x; velocities on the Hermite with the first and last stage's accelerations)."""
     N = y0.shape[0]
     ns = stations.shape[0]
     nb = (N + BLOCK - 1) // BLOCK
+    wx, wy, wz = wind[0], wind[1], wind[2]
+    top = air.shape[0] - 1.000001
     for b in _prange(nb):
         lo = b * BLOCK
-        hi = min(N, lo + BLOCK)
-        n = hi - lo
-        y = np.empty((n, 6))
-        K = np.empty((4, n, 6))
-        tmp = np.empty((n, 6))
-        yn = np.empty((n, 6))
-        nxt = np.zeros(n, np.int64)  # next station index per trajectory
-        alive = np.ones(n, np.bool_)
+        n = min(N, lo + BLOCK) - lo
+        S = np.empty((6, BLOCK))      # state
+        Sn = np.zeros((6, BLOCK))     # state after the step (RK4 sum)
+        T = np.zeros((4, BLOCK))      # a stage's input: height, velocity
+        A = np.zeros((3, BLOCK))      # a stage's acceleration
+        A1 = np.empty((3, BLOCK))     # the first stage's
+        C = np.empty((4, BLOCK))      # the air's lines for this step
+        W = np.empty((3, BLOCK))
+        I = np.empty(BLOCK, np.int64)
+        nxt = np.zeros(BLOCK, np.int64)   # next station index per trajectory
+        alive = np.zeros(BLOCK, np.bool_)
+        for c in range(6):
+            for j in range(BLOCK):
+                S[c, j] = y0[lo + min(j, n - 1), c]   # the lanes past n copy the last trajectory (never read out)
         for j in range(n):
-            for c in range(6):
-                y[j, c] = y0[lo + j, c]
+            alive[j] = True
         t = 0.0
         n_alive = n
         while n_alive > 0 and t < t_max:
-            for stage in range(4):
-                if stage == 0:
-                    for j in range(n):
-                        for c in range(6):
-                            tmp[j, c] = y[j, c]
-                else:
-                    w = 0.5 * dt if stage < 3 else dt
-                    kp = K[stage - 1]
-                    for j in range(n):
-                        for c in range(6):
-                            tmp[j, c] = y[j, c] + w * kp[j, c]
-                kr = K[stage]
-                # derivative, vectorisable over j (no branches but clamps)
-                for j in range(n):
-                    kr[j, 0] = tmp[j, 3]
-                    kr[j, 1] = tmp[j, 4]
-                    kr[j, 2] = tmp[j, 5]
-                    kr[j, 3], kr[j, 4], kr[j, 5] = _acceleration(tmp[j, 1], tmp[j, 3], tmp[j, 4], tmp[j, 5], wind[0],
-                                                                 wind[1], wind[2], g, k0, alt0, cd_grid, rho_tab,
-                                                                 a_tab)
-            k1 = K[0]
-            k2 = K[1]
-            k3 = K[2]
-            k4 = K[3]
-            for j in range(n):
-                for c in range(6):
-                    yn[j, c] = y[j, c] + dt / 6.0 * (k1[j, c] + 2.0 * k2[j, c] + 2.0 * k3[j, c] + k4[j, c])
-            # stations crossed in this step: locate on the cubic Hermite in x (f at the end via k4 proxy)
+            _block_air_cells(S[1], alt0, air, C)
+            for st in range(4):
+                w = 0.0 if st == 0 else (0.5 * dt if st < 3 else dt)
+                _block_stage(w, 0.0 if st == 0 else 1.0, 2.0 if 0 < st < 3 else 1.0, S, T, A, Sn, wx, wy, wz, g, k0,
+                             alt0, top, C, cdt, W, I)
+                if st == 0:
+                    for c in range(3):
+                        for j in range(BLOCK):
+                            A1[c, j] = A[c, j]
+            for c in range(6):
+                for j in range(BLOCK):
+                    Sn[c, j] = S[c, j] + dt / 6.0 * Sn[c, j]
             for j in range(n):
                 if not alive[j]:
                     continue
-                while nxt[j] < ns and yn[j, 0] >= stations[nxt[j]]:
+                while nxt[j] < ns and Sn[0, j] >= stations[nxt[j]]:
                     X = stations[nxt[j]]
-                    # end-point derivative of x is vx at the end; of v, use the slope of the step
-                    th = (X - y[j, 0]) / (yn[j, 0] - y[j, 0])
+                    th = (X - S[0, j]) / (Sn[0, j] - S[0, j])
                     for _it in range(4):  # Newton on the Hermite of x(theta)
                         h00 = 2 * th**3 - 3 * th**2 + 1
                         h10 = th**3 - 2 * th**2 + th
                         h01 = -2 * th**3 + 3 * th**2
                         h11 = th**3 - th**2
-                        xv = h00 * y[j, 0] + h10 * dt * y[j, 3] + h01 * yn[j, 0] + h11 * dt * yn[j, 3]
+                        xv = h00 * S[0, j] + h10 * dt * S[3, j] + h01 * Sn[0, j] + h11 * dt * Sn[3, j]
                         d00 = 6 * th**2 - 6 * th
                         d10 = 3 * th**2 - 4 * th + 1
                         d01 = -6 * th**2 + 6 * th
                         d11 = 3 * th**2 - 2 * th
-                        dx = d00 * y[j, 0] + d10 * dt * y[j, 3] + d01 * yn[j, 0] + d11 * dt * yn[j, 3]
+                        dx = d00 * S[0, j] + d10 * dt * S[3, j] + d01 * Sn[0, j] + d11 * dt * Sn[3, j]
                         th = th - (xv - X) / dx
                     h00 = 2 * th**3 - 3 * th**2 + 1
                     h10 = th**3 - 2 * th**2 + th
                     h01 = -2 * th**3 + 3 * th**2
                     h11 = th**3 - th**2
-                    s = nxt[j]
-                    out_t[lo + j, s] = t + th * dt
+                    k = nxt[j]
+                    out_t[lo + j, k] = t + th * dt
                     for c in range(3):
-                        out_y[lo + j, s, c] = h00 * y[j, c] + h10 * dt * y[j, c + 3] + h01 * yn[j, c] + h11 * dt * yn[j, c + 3]
-                    # velocity: cubic Hermite with accelerations k1 (start) and the end acceleration ~ k4
-                    for c in range(3, 6):
-                        out_y[lo + j, s, c] = h00 * y[j, c] + h10 * dt * k1[j, c] + h01 * yn[j, c] + h11 * dt * k4[j, c]
+                        out_y[lo + j, k, c] = (h00 * S[c, j] + h10 * dt * S[c + 3, j] + h01 * Sn[c, j]
+                                               + h11 * dt * Sn[c + 3, j])
+                    # velocity: cubic Hermite with the accelerations of the first stage and the last (end proxy)
+                    for c in range(3):
+                        out_y[lo + j, k, c + 3] = (h00 * S[c + 3, j] + h10 * dt * A1[c, j] + h01 * Sn[c + 3, j]
+                                                   + h11 * dt * A[c, j])
                     nxt[j] += 1
-                if nxt[j] >= ns or yn[j, 0] >= x_stop[lo + j]:
+                if nxt[j] >= ns or Sn[0, j] >= x_stop[lo + j]:
                     alive[j] = False
                     n_alive -= 1
-            for j in range(n):
-                if alive[j]:
-                    for c in range(6):
-                        y[j, c] = yn[j, c]
+            for c in range(6):
+                for j in range(BLOCK):
+                    if alive[j]:
+                        S[c, j] = Sn[c, j]
             t += dt
 
 
@@ -164,6 +241,8 @@ def _kernel_py(y0, dt, stations, x_stop, t_max, cd_grid, rho_tab, a_tab, alt0, k
 # event loop (and a cancel key) until it returned
 if _nb is not None:
     _prange = _nb.prange
+    _block_air_cells = _nb.njit(cache=True, inline="always", error_model="numpy")(_block_air_cells_py)
+    _block_stage = _nb.njit(cache=True, inline="always", error_model="numpy")(_block_stage_py)
     _kernel = _nb.njit(parallel=True, cache=True, nogil=True, fastmath=True, error_model="numpy")(_kernel_py)
     # small batches: no thread pool (its start-up costs more than one trajectory). Cached too: numba keys its cache
     # file by the function's qualified name and line, so the serial kernel compiles a renamed copy of the same code
@@ -174,6 +253,7 @@ if _nb is not None:
     _kernel_serial = _nb.njit(parallel=False, cache=True, nogil=True, fastmath=False, error_model="numpy")(_serial_py)
 else:  # pragma: no cover
     _prange = range
+    _block_air_cells, _block_stage = _block_air_cells_py, _block_stage_py
     _kernel = _kernel_serial = _kernel_py
 
 
@@ -287,8 +367,9 @@ def crossings(projectile, atmosphere, y0: np.ndarray, stations, *, dt: float = 0
     kernel = _kernel if N > 2 * BLOCK else _kernel_serial
     if kernel is _kernel:
         start_thread_pool()
-    kernel(y0, float(dt), st, x_stop, float(t_max), cd, rho_tab, a_tab, alt0, k0, np.asarray(wind, float),
-           float(gravity), out_t, out_y)
+    air, cdt = _block_tables(cd, rho_tab, a_tab)
+    kernel(y0, float(dt), st, x_stop, float(t_max), cdt, air, alt0, k0, np.asarray(wind, float), float(gravity),
+           out_t, out_y)
     return out_t, out_y
 
 
