@@ -53,7 +53,7 @@ def available() -> bool:
 def _jit(**kw):
     if _nb is None:  # pragma: no cover
         return lambda f: f
-    return _nb.njit(error_model="numpy", **kw)
+    return _nb.njit(error_model="numpy", **{"cache": True, **kw})   # cached, inlined helpers too (test_startup)
 
 
 # ---- the derivative -----------------------------------------------------------------------------------------------
