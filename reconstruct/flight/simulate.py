@@ -17,9 +17,6 @@ from reconstruct.flight.shot_path import (account_for_requests, end_depth, groun
 from reconstruct.flight.trajectory import Trajectory, summarize
 from reconstruct.flight.solvers import point_mass_fast as fast
 from reconstruct.physics.wind import ConstantWind
-from reconstruct.flight.solvers.mpm import simulate_mpm
-from reconstruct.flight.solvers.six_dof import simulate_6dof
-from reconstruct.flight.solvers.six_dof import simulate_rocket
 
 
 def build_model(shot: Shot, **kw):
@@ -37,12 +34,15 @@ def simulate(shot: Shot) -> Trajectory:
     """One trajectory with output points as the shot's [model] asks."""
     solver = shot.model.solver
     if solver == "mpm":
+        from reconstruct.flight.solvers.mpm import simulate_mpm  # deferred: the point-mass path needs neither engine
         return account_for_requests(shot, simulate_mpm(shot))
     if solver == "6dof":
+        from reconstruct.flight.solvers.six_dof import simulate_6dof
         # the 6-DOF engine ends at its own ground plane: put it where end_depth says
         deep = replace(shot, launch=replace(shot.launch, muzzle_height=end_depth(shot)))
         return account_for_requests(shot, simulate_6dof(deep))
     if solver == "rocket-6dof":
+        from reconstruct.flight.solvers.six_dof import simulate_rocket
         tr = simulate_rocket(shot)
         if shot.model.ranges or shot.model.step_range or shot.model.step_time or shot.model.max_range is not None:
             tr.notes.append("the rocket 6-DOF gives its integration steps to the ground: [model] ranges, step and "
