@@ -1,14 +1,21 @@
-"""Batched point-mass speed and agreement, side by side with py-ballisticcalc (compiled engine).
+"""Point-mass speed and agreement, side by side with py-ballisticcalc (compiled engine), in one run.
 
 Case (issue 2): .308 175 gr, G7 BC 0.243, 2600 ft/s, ICAO standard atmosphere, level bore, to 1000 m.
+Issue 14 item 2: one trajectory through the public API, simulate(cases/shot_308_175gr.toml) (1 deg, 2 m/s crosswind,
+every 100 m to 1000 m, its summary and output points) against the peer's fire() of the same shot.
+Issue 14 item 5: a batch of point-mass trajectories at dt 15 ms (trajectories/s, wall and per CPU second, so a loaded
+machine shows as such), the drop at 1000 m against the tight reference.
 Run:  .venv/bin/pip install 'py-ballisticcalc[exts]' && .venv/bin/python benchmarks/bench_point_mass.py
 py-ballisticcalc is installed only for this benchmark (it is not a dependency of reconstruct).
 """
 
 from __future__ import annotations
 
+import os
+import statistics
 import time
 import warnings
+from pathlib import Path
 
 import numpy as np
 
@@ -29,6 +36,63 @@ def timeit(fn, reps):
     for _ in range(reps):
         fn()
     return (time.perf_counter() - t) / reps
+
+
+def median_time(fn, reps):
+    """(median wall s, median process CPU s) of ``reps`` calls after one warm-up."""
+    fn()
+    wall, cpu = [], []
+    for _ in range(reps):
+        t, c = time.perf_counter(), time.process_time()
+        fn()
+        wall.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
+    return statistics.median(wall), statistics.median(cpu)
+
+
+def load() -> str:
+    return "load average " + " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+CASE = Path(__file__).resolve().parent.parent / "cases" / "shot_308_175gr.toml"
+
+
+def peer_case():
+    """The peer's fire() of cases/shot_308_175gr.toml: 1 deg, 2 m/s crosswind, every 100 m to 1000 m."""
+    try:
+        from py_ballisticcalc import (Ammo, Angular, Atmo, Calculator, Distance, DragModel, Shot, TableG7,
+                                      Velocity, Weapon, Weight, Wind)
+    except ImportError:
+        return None
+    warnings.simplefilter("ignore")
+    import logging
+    logging.getLogger("py_balcalc").setLevel(logging.WARNING)
+    dm = DragModel(0.243, TableG7, Weight.Grain(175), Distance.Inch(0.308), Distance.Inch(1.24))
+    calc = Calculator(engine="cythonized_rk4_engine")
+    shot = Shot(ammo=Ammo(dm, Velocity.FPS(2600)), atmo=Atmo.icao(), weapon=Weapon(sight_height=Distance.Meter(0)),
+                relative_angle=Angular.Degree(1), winds=[Wind(Velocity.MPS(2), Angular.Degree(90))])
+    return lambda: calc.fire(shot, Distance.Meter(1000), Distance.Meter(100))
+
+
+def one_trajectory(reps: int = 2000):
+    """Issue 14 item 2: (ours ms, peer ms or None), medians of ``reps`` calls each, measured alternately."""
+    from reconstruct.flight.simulate import simulate
+    from reconstruct.inputs.shot import load_shot
+    shot = load_shot(CASE)
+    ours = median_time(lambda: simulate(shot), reps)[0]
+    pr = peer_case()
+    theirs = median_time(pr, reps // 4)[0] if pr is not None else None
+    return ours * 1e3, None if theirs is None else theirs * 1e3
+
+
+def batch(n: int = 100_000, dt: float = 0.015, reps: int = 5):
+    """Issue 14 item 5: (trajectories/s wall, trajectories/s per CPU second, drop error at 1000 m in mm) of
+    fast.crossings on ``n`` level-bore trajectories (muzzle speeds spread +-1 %) at step ``dt``."""
+    p, atm = bullets.load("litz-308-175-smk-g7"), StandardAtmosphere()
+    y0 = muzzle_state(MV * np.linspace(0.99, 1.01, n), 0.0, n)
+    wall, cpu = median_time(lambda: fast.crossings(p, atm, y0, STATIONS, dt=dt), reps)
+    _, y = fast.crossings(p, atm, muzzle_state(MV, 0.0), STATIONS, dt=dt)
+    return n / wall, n / cpu, 1000 * (y[0, -1, 1] - reference()[STATIONS[-1]][1])
 
 
 def reference():
@@ -66,6 +130,24 @@ def peer():
         if round(x) in (500, 1000):
             vals[float(round(x))] = (p.height >> Distance.Meter, p.velocity >> Velocity.MPS)
     return run, vals
+
+
+def issue14():
+    """The two issue-14 figures, beside the peer in the same run (the table in benchmarks/README.md)."""
+    print(f"\nissue 14 ({load()}, {os.cpu_count()} CPUs)")
+    ours, theirs = one_trajectory()
+    ratio = f"{theirs / ours:.2f}x faster than the peer" if theirs else "peer not installed"
+    print(f"  one trajectory, simulate({CASE.name}) with summary and 11 points: {ours:.3f} ms; "
+          f"py-ballisticcalc fire() of the same shot {theirs:.3f} ms: {ratio} (target <= 0.1 ms, >= 2.5x)")
+    pr = peer()
+    peer_rate = 1.0 / timeit(pr[0], 30) if pr is not None else None
+    for dt in (0.015,):
+        wall, cpu, err = batch(dt=dt)
+        print(f"  batch of 100 000 at dt {1000 * dt:g} ms: {wall:,.0f} trajectories/s wall, {cpu:,.0f} per CPU second "
+              f"(x 2 CPUs = {2 * cpu:,.0f}/s if both were free); peer {peer_rate:,.0f}/s (one call per trajectory): "
+              f"{wall / peer_rate:.0f}x; drop at 1000 m {err:+.4f} mm from the reference (target >= 1 000 000/s, "
+              f"0.1 mm)")
+    print(f"  ({load()} after)")
 
 
 def main():
@@ -106,3 +188,4 @@ def main():
 
 if __name__ == "__main__":
     main()
+    issue14()
