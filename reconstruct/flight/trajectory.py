@@ -30,7 +30,15 @@ class Trajectory:
 
     @property
     def speed(self) -> np.ndarray:
-        return np.linalg.norm(self.vel, axis=1)
+        """|vel| at the output points, computed once per ``vel`` array (writers that read ``speed[i]`` row by row
+        stay linear); read-only, so the kept copy cannot be changed behind the trajectory's back."""
+        kept = self.__dict__.get("_speed")
+        if kept is None or kept[0] is not self.vel or kept[1].shape[0] != len(self.vel):
+            sp = np.linalg.norm(self.vel, axis=1)
+            sp.flags.writeable = False
+            kept = (self.vel, sp)
+            self.__dict__["_speed"] = kept
+        return kept[1]
 
     def points(self) -> list[dict]:
         """One dict per output point; linear in the points (each column converted once)."""
