@@ -74,15 +74,31 @@ def peer_case():
     return lambda: calc.fire(shot, Distance.Meter(1000), Distance.Meter(100))
 
 
-def one_trajectory(reps: int = 2000):
-    """Issue 14 item 2: (ours ms, peer ms or None), medians of ``reps`` calls each, measured alternately."""
+def interleaved(fns, rounds: int = 40, calls: int = 25):
+    """Median wall time per call of each of ``fns``, measured in alternating rounds of ``calls`` calls, so a load that
+    comes and goes on a shared machine falls on all of them alike."""
+    for fn in fns:
+        fn()
+    times = [[] for _ in fns]
+    for _ in range(rounds):
+        for fn, ts in zip(fns, times, strict=True):
+            for _ in range(calls):
+                t = time.perf_counter()
+                fn()
+                ts.append(time.perf_counter() - t)
+    return [statistics.median(ts) for ts in times]
+
+
+def one_trajectory():
+    """Issue 14 item 2: (ours ms, peer ms or None), medians of interleaved calls."""
     from reconstruct.flight.simulate import simulate
     from reconstruct.inputs.shot import load_shot
     shot = load_shot(CASE)
-    ours = median_time(lambda: simulate(shot), reps)[0]
     pr = peer_case()
-    theirs = median_time(pr, reps // 4)[0] if pr is not None else None
-    return ours * 1e3, None if theirs is None else theirs * 1e3
+    if pr is None:
+        return interleaved([lambda: simulate(shot)])[0] * 1e3, None
+    ours, theirs = interleaved([lambda: simulate(shot), pr])
+    return ours * 1e3, theirs * 1e3
 
 
 def batch(n: int = 100_000, dt: float = 0.015, reps: int = 5):
@@ -140,7 +156,7 @@ def issue14():
     print(f"  one trajectory, simulate({CASE.name}) with summary and 11 points: {ours:.3f} ms; "
           f"py-ballisticcalc fire() of the same shot {theirs:.3f} ms: {ratio} (target <= 0.1 ms, >= 2.5x)")
     pr = peer()
-    peer_rate = 1.0 / timeit(pr[0], 30) if pr is not None else None
+    peer_rate = 1.0 / interleaved([pr[0]], rounds=10)[0] if pr is not None else None
     for dt in (0.015,):
         wall, cpu, err = batch(dt=dt)
         print(f"  batch of 100 000 at dt {1000 * dt:g} ms: {wall:,.0f} trajectories/s wall, {cpu:,.0f} per CPU second "
