@@ -31,7 +31,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 SHOT = "cases/shot_308_175gr.toml"
 SIX_DOF_ARGS = ["simulate", "--bullet", "mccoy-308-168-m852-6dof", "--mv", "2600 ft/s", "--qe", "1 deg",
-                "--max-range", "1000 m", "--model", "6dof"]
+                "--model", "6dof", "--max-range"]   # + "1000 m" (--quick: "200 m")
 RADAR = "cases/sessions/radar_308_crosswind.toml"
 DEFAULT_OUT = HERE / "results.md"
 
@@ -113,13 +113,13 @@ print(json.dumps({"wall": wall, "cpu": r.ru_utime + r.ru_stime, "rss_kb": r.ru_m
 """
 
 
-def _process(args: list[str], runs: int) -> tuple[float, float, int]:
+def _process(args: list[str], runs: int, warmup: bool = True) -> tuple[float, float, int]:
     """(median wall s, median CPU s, peak RSS MB) of a whole `reconstruct ...` process, after one unmeasured run
     (caches); each run inside a fresh wrapper process, so that the RSS is this command's alone; a failure is
     NotMeasured with its stderr."""
     cmd = [_exe(), *args]
     walls, cpus, rss = [], [], 0
-    for k in range(runs + 1):
+    for k in range(0 if warmup else 1, runs + 1):
         p = subprocess.run([sys.executable, "-c", WRAPPER, *cmd], cwd=ROOT, env=_env(), capture_output=True, text=True)
         r = json.loads(p.stdout)
         if r["rc"] != 0:
@@ -174,9 +174,12 @@ def startup(q: bool) -> list[Row]:
 
 def six_dof(q: bool) -> list[Row]:
     rows = []
-    wall, _, _ = _process(SIX_DOF_ARGS, 1 if q else 5)
-    rows.append(Row("six_dof_cli", "6-DOF `simulate` to 1000 m, CLI (table output), whole process", wall, unit="s",
-                    target="< 0.5 s", passed=wall < 0.5, note="`reconstruct " + " ".join(SIX_DOF_ARGS) + "`, median"))
+    args = SIX_DOF_ARGS + ["200 m" if q else "1000 m"]
+    wall, _, _ = _process(args, 1 if q else 5)
+    rows.append(Row("six_dof_cli", f"6-DOF `simulate` to {args[-1]}, CLI (table output), whole process", wall,
+                    unit="s", target="< 0.5 s" if not q else "(quick; target at 1000 m)",
+                    passed=(wall < 0.5) if not q else None,
+                    note="`reconstruct " + " ".join(a if " " not in a else f"'{a}'" for a in args) + "`, median"))
     try:
         b6 = _import("bench_six_dof")
         t = _need(b6, "one_trajectory_seconds")(n=2 if q else 7) * 1e3
@@ -204,11 +207,11 @@ def batch(q: bool) -> list[Row]:
     pr = peer()
     peer_rate = 1.0 / timeit(pr[0], 30) if pr is not None else None
     rows = []
-    for dt, label, target in ((ModelSettings().dt, "default dt", None), (0.015, "dt 15 ms", 1_000_000)):
+    for dt, label, target in ((ModelSettings().dt, "the default dt", None), (0.015, "dt", 1_000_000)):
         secs = timeit(lambda dt=dt: fast.crossings(p, atm, y0, bpm.STATIONS, dt=dt), 1 if q else 3)
         _, y = fast.crossings(p, atm, muzzle_state(bpm.MV, 0.0), bpm.STATIONS, dt=dt)
         err_mm = abs(1000 * (y[0, -1, 1] - ref[bpm.STATIONS[-1]][1]))
-        ok = None if target is None else bool(n / secs >= target and err_mm <= 0.1)
+        ok = None if target is None or q else bool(n / secs >= target and err_mm <= 0.1)   # quick: 10 000 only
         rows.append(Row(f"batch_{'default' if target is None else '15ms'}",
                         f"batch of {n:,} point-mass trajectories to 1000 m ({label} = {1000 * dt:g} ms)", n / secs,
                         peer_rate, "/s", "≥ 1 000 000/s, drop at 1000 m within 0.1 mm of the tight reference"
@@ -234,7 +237,8 @@ def solve(q: bool) -> list[Row]:
                         passed=(worst < limit) if not q else None,
                         note=f"slowest: {worst_case}; all: " + ", ".join(f"{c} {med[(c, n)]:.2f}" for c in cases)))
     n = 40_000 if q else 400_000
-    _, _, rss = _process(["solve", "cases/outdoor-rifle-wall-300m.toml", "--samples", str(n), "--json"], 1)
+    _, _, rss = _process(["solve", "cases/outdoor-rifle-wall-300m.toml", "--samples", str(n), "--json"], 1,
+                         warmup=False)
     rows.append(Row("solve_memory", f"`solve` peak memory, {n:,} samples (outdoor-rifle-wall-300m), whole process",
                     rss, unit="MB", target="< 500 MB" if not q else "(quick; target at 400 000)",
                     passed=(rss < 500) if not q else None, note="ru_maxrss of the child process"))
@@ -242,9 +246,9 @@ def solve(q: bool) -> list[Row]:
 
 
 def validate(q: bool) -> list[Row]:
-    args = ["validate", "--json"] + (["--only", "seed002-table4"] if q else [])
-    wall, cpu, _ = _process(args, 1)
-    return [Row("validate", "`validate` " + ("--only seed002-table4 (quick)" if q else "(all groups)") +
+    args = ["validate", "--json"] + (["--only", "peer-gehtsoft-g7_nowind"] if q else [])
+    wall, cpu, _ = _process(args, 1, warmup=not q)
+    return [Row("validate", "`validate` " + ("--only peer-gehtsoft-g7_nowind (quick)" if q else "(all groups)") +
                 ", CPU of the whole process", cpu, unit="s", target="< 15 s CPU" if not q else "(quick)",
                 passed=(cpu < 15) if not q else None, note=f"wall {wall:.1f} s")]
 
