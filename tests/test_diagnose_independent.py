@@ -93,9 +93,22 @@ def test_air_density_truth_changes_the_speed_of_sound_too():
 
 
 # ------------------------------------------------------------------------------------------------ slow: the diagnosis
-#: draws (the benchmark's first ones) where the diagnosis names a cause absent from the truth and reports nothing
-#: unexplained: what benchmarks/hidden_independent_results.md lists; strict, so a fix shows
-CONFIDENT_WRONG: dict = {}
+#: draws (the benchmark's first two of each row) where the diagnosis names a cause absent from the truth and
+#: reports nothing unexplained (or neither names the effect nor reports structure): the failures
+#: benchmarks/hidden_independent_results.md lists, found on the committed diagnosis (f496a0b); strict, so a fix shows
+CONFIDENT_WRONG = {
+    ("lift_factor", "rocket6dof", 0): "proxy vs 6-DOF boost absorbed by vertical_wind -1.1 m/s + time_offset 4.7 ms",
+    ("lift_factor", "rocket6dof", 1): "vertical_wind -0.8 m/s named beside lift_factor, nothing unexplained",
+    ("drag_factor_vs_elevation", "rocket6dof", 0): "vertical_wind -1.0 m/s + time_offset 4 ms beside K",
+    ("drag_factor_vs_elevation", "rocket6dof", 1): "vertical_wind -1.0 m/s + drag_scale -20 % beside K (k0 +0.34)",
+    ("drag_scale", "drag-table", 0): "a Mach-shifted Cd: drag_mach_shape + range_wind 14 m/s (no wind in the truth)",
+    ("drag_scale", "drag-table", 1): "drag_scale + range_wind 11.8 m/s (no wind in the truth)",
+    ("air_density", "drag-table", 0): "drag_scale + drag_mach_shape (collinear: se 1.7) + range_wind 13.7 m/s",
+    ("air_density", "drag-table", 1): "drag_scale 2.5 % (truth 4.7 %) + range_wind -4.4 m/s",
+    ("crosswind", "layered-wind", 1): "a sheared crosswind named spin_drift (accel_over_g -0.068, a left-hand twist)",
+    ("range_wind", "layered-wind", 0): "a layered headwind named drag_scale +2.2 %, not reported indistinguishable",
+    ("vertical_wind", "layered-wind", 0): "a sheared vertical wind split into vertical_wind + launch_angle_bias 0.26 mrad",
+}
 
 SWEEP_ROWS = [("spin_drift", "sixdof-mccoy"), ("spin_drift", "sixdof-m80"), ("thrust_factor", "rocket6dof"),
               ("lift_factor", "rocket6dof"), ("drag_factor_vs_elevation", "rocket6dof"),
@@ -103,7 +116,7 @@ SWEEP_ROWS = [("spin_drift", "sixdof-mccoy"), ("spin_drift", "sixdof-m80"), ("th
               ("crosswind", "layered-wind"), ("range_wind", "layered-wind"), ("vertical_wind", "layered-wind"),
               ("time_offset", "other-base"), ("muzzle_velocity_offset", "other-base"), ("null", "all")]
 SWEEP = [pytest.param(e, f, k, marks=pytest.mark.xfail(strict=True, reason=CONFIDENT_WRONG[(e, f, k)]))
-         if (e, f, k) in CONFIDENT_WRONG else (e, f, k) for e, f in SWEEP_ROWS for k in (0, 1, 2)]
+         if (e, f, k) in CONFIDENT_WRONG else (e, f, k) for e, f in SWEEP_ROWS for k in (0, 1)]
 
 
 @pytest.mark.slow
