@@ -4,12 +4,15 @@
     nice python benchmarks/bench_hidden_independent.py [--draws 20] [--effects a,b,null] [--jobs 1]
         [--out benchmarks/hidden_independent_results.md]
 
-Per effect (spin drift once per 6-DOF coefficient set) and for the null sessions, over ``--draws`` draws (seed
-20260 + 1009 k + a per-row offset), each diagnosed with ``diagnose(session, loso=False, bootstrap=0)``:
-  named      the effect is selected (air_density: or reported indistinguishable from the selected drag_scale);
+Per effect (spin drift once per 6-DOF coefficient set) and for the null sessions (range, tracking, rocket 6-DOF in
+turn), over ``--draws`` draws (seed 20260 + 1009 k + a per-row offset; draw k of every row before draw k + 1 of
+any), each diagnosed with ``diagnose(session, loso=False, bootstrap=0)``:
+  named      the effect is selected (air_density: or reported indistinguishable from the selected drag_scale;
+             '+n indist.': n more draws reported indistinguishable from a selected effect);
              for the null rows: nothing selected (1 - false-alarm rate);
-  within 2 se  |fitted - equivalent truth| <= 2 standard errors of the fit (the equivalent size of each family is
-             defined in independent_sessions.py; unit slips: the right factor; lift_factor: no equivalent, '-');
+  within 2 se  |fitted - equivalent truth| <= 2 standard errors of the fit and the standard error <= |truth| / 2
+             (a standard error as large as the size recovers nothing); the equivalent size of each family is
+             defined in independent_sessions.py; unit slips: the right factor; lift_factor: no equivalent, '-';
   extra      effects selected beyond the hidden one (and its indistinguishable partner): 'present' = physically in
              the truth (e.g. a drag effect of the 6-DOF's yaw drag), 'absent' = not in the truth;
   confident wrong  an absent effect is selected while the diagnosis reports no unexplained structure;
