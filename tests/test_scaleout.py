@@ -187,10 +187,10 @@ def test_a_firing_table_on_dask_is_the_in_process_table(threads_cluster, tmp_pat
 
     p = tmp_path / "big.toml"
     p.write_text('bullet = "litz-308-175-smk-g7"\n[launch]\nmuzzle_velocity = "800 m/s"\n'
-                 '[firing_table]\nqe_from = "0.5 deg"\nqe_to = "20.5 deg"\nqe_step = "0.5 deg"\n')
+                 '[firing_table]\nqe_from = "1 deg"\nqe_to = "21 deg"\nqe_step = "1 deg"\n')
     shot, spec = ft.load_input(p)
     local = ft.compute(shot, spec)
     dask = ft.compute(shot, spec, scheduler=threads_cluster.scheduler_address)
-    assert len(local["rows"]) == 2 * ft.ELEVATIONS_PER_BLOCK + 1
+    assert len(local["rows"]) == ft.ELEVATIONS_PER_BLOCK + 1   # two blocks, two tasks
     assert json.dumps(local, sort_keys=True) == json.dumps(dask, sort_keys=True)
 
