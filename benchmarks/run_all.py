@@ -144,19 +144,12 @@ def _peer_version() -> str:
 # ----------------------------------------------------------------------------------------------------------------
 def one_trajectory(q: bool) -> list[Row]:
     bpm = _import("bench_point_mass")
-    timeit, peer = _need(bpm, "timeit"), _need(bpm, "peer")
-    from reconstruct.flight.simulate import simulate
-    from reconstruct.inputs.shot import load_shot
-    shot = load_shot(ROOT / SHOT)
-    reps = 30 if q else 300
-    ours = timeit(lambda: simulate(shot), reps) * 1e3
-    pr = peer()
-    theirs = timeit(pr[0], reps) * 1e3 if pr is not None else None
+    ours, theirs = _need(bpm, "one_trajectory")()
     ok = ours <= 0.1 and (theirs is None or theirs / ours >= 2.5)
     return [Row("one_trajectory", "one trajectory, public API `simulate(shot)` (.308 175 gr G7, 1000 m, its summary "
                 "and points)", ours, theirs, "ms", "≤ 0.1 ms and ≥ 2.5× faster than the peer", ok,
-                note=f"{SHOT} (1° QE, 2 m/s crosswind, 100 m points); peer: bench_point_mass.peer() (level, no wind, "
-                     f"500 m points); mean of {reps}")]
+                note=f"{SHOT} (1° QE, 2 m/s crosswind, 11 points) against the peer's fire() of the same shot; "
+                     "bench_point_mass.one_trajectory (medians of interleaved calls)")]
 
 
 def startup(q: bool) -> list[Row]:
@@ -192,32 +185,24 @@ def six_dof(q: bool) -> list[Row]:
 
 def batch(q: bool) -> list[Row]:
     bpm = _import("bench_point_mass")
-    timeit, reference, peer = _need(bpm, "timeit"), _need(bpm, "reference"), _need(bpm, "peer")
-    from reconstruct.flight.shot_path import muzzle_state
+    run, interleaved, peer = _need(bpm, "batch"), _need(bpm, "interleaved"), _need(bpm, "peer")
     from reconstruct.flight.solvers import point_mass_fast as fast
     from reconstruct.inputs.shot import ModelSettings
-    from reconstruct.physics.atmosphere import StandardAtmosphere
-    from reconstruct.projectiles import bullets
     if not fast.available():
         raise NotMeasured("the compiled point-mass engine is not available")
-    p, atm = bullets.load("litz-308-175-smk-g7"), StandardAtmosphere()
     n = 10_000 if q else 100_000
-    y0 = muzzle_state(bpm.MV, 0.0, n)
-    ref = reference()
     pr = peer()
-    peer_rate = 1.0 / timeit(pr[0], 30) if pr is not None else None
+    peer_rate = 1.0 / interleaved([pr[0]], rounds=10)[0] if pr is not None else None
     rows = []
     for dt, label, target in ((ModelSettings().dt, "the default dt", None), (0.015, "dt", 1_000_000)):
-        secs = timeit(lambda dt=dt: fast.crossings(p, atm, y0, bpm.STATIONS, dt=dt), 1 if q else 3)
-        _, y = fast.crossings(p, atm, muzzle_state(bpm.MV, 0.0), bpm.STATIONS, dt=dt)
-        err_mm = abs(1000 * (y[0, -1, 1] - ref[bpm.STATIONS[-1]][1]))
-        ok = None if target is None or q else bool(n / secs >= target and err_mm <= 0.1)   # quick: 10 000 only
+        wall, cpu, err_mm = run(n=n, dt=dt, reps=1 if q else 5)
+        ok = None if target is None or q else bool(wall >= target and abs(err_mm) <= 0.1)   # quick: 10 000 only
         rows.append(Row(f"batch_{'default' if target is None else '15ms'}",
-                        f"batch of {n:,} point-mass trajectories to 1000 m ({label} = {1000 * dt:g} ms)", n / secs,
+                        f"batch of {n:,} point-mass trajectories to 1000 m ({label} = {1000 * dt:g} ms)", wall,
                         peer_rate, "/s", "≥ 1 000 000/s, drop at 1000 m within 0.1 mm of the tight reference"
                         if target else "—", ok, higher_is_better=True,
-                        note=f"drop at 1000 m {err_mm:.4f} mm from the DOPRI5 1e-12 reference; peer: one call at a time "
-                             "(it has no batch), bench_point_mass.peer()"))
+                        note=f"{cpu:,.0f} per CPU second; drop at 1000 m {err_mm:+.4f} mm from the DOPRI5 1e-12 "
+                             "reference; bench_point_mass.batch; peer: one call per trajectory (it has no batch)"))
     return rows
 
 
