@@ -166,14 +166,15 @@ def test_an_unreachable_scheduler_is_named(monkeypatch):
 
 
 def test_the_default_path_imports_no_dask():
-    """scaleout alone imports neither dask nor distributed; a whole command's default path not distributed (pint
-    itself imports dask.base when dask is installed: pint/compat.py, not ours)."""
+    """Neither scaleout alone nor a whole command's default path imports dask or distributed (pint would import
+    dask.base when dask is installed; reconstruct.units hides it from pint while it loads)."""
     alone = ("import sys\nfrom reconstruct import scaleout\nassert scaleout.map_tasks(abs, [-2, 3]) == [2, 3]\n"
              "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('dask', 'distributed'))\nassert not bad, bad\n")
     command = ("import sys\nimport reconstruct.cli\nfrom reconstruct.firing import firing_table as ft\n"
                "shot, spec = ft.load_input(sys.argv[1])\nft.compute(shot, spec)\n"
                "from reconstruct.validation import validate\nvalidate.run_all('peer-gehtsoft-g7_nowind')\n"
-               "bad = sorted(m for m in sys.modules if m.split('.')[0] == 'distributed')\nassert not bad, bad\n")
+               "from reconstruct import units\nunits.to_si('1 m', 'length', field='x')\n"
+               "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('dask', 'distributed'))\nassert not bad, bad\n")
     from pathlib import Path
     shot = Path(__file__).resolve().parent.parent / "cases" / "shot_308_175gr.toml"
     for code in (alone, command):
