@@ -95,8 +95,9 @@ def _simulate_compiled(shot: Shot) -> Trajectory:
     if r.status == 2:  # the path turned back (a headwind stronger than the bullet): no shortcut
         return simulate(replace_model(shot, method="dopri5"))
     ev = r.events
-    level = None if np.isnan(ev[fast.EV_LEVEL, 0]) else (float(ev[fast.EV_LEVEL, 0]), ev[fast.EV_LEVEL, 1:])
-    apex = None if np.isnan(ev[fast.EV_APEX, 0]) else (float(ev[fast.EV_APEX, 0]), ev[fast.EV_APEX, 1:])
+    t_level, t_apex = float(ev[fast.EV_LEVEL, 0]), float(ev[fast.EV_APEX, 0])
+    level = None if math.isnan(t_level) else (t_level, ev[fast.EV_LEVEL, 1:])
+    apex = None if math.isnan(t_apex) else (t_apex, ev[fast.EV_APEX, 1:])
     summary = summarize(level, apex, float(r.end[0]), r.end[1:])
     p = r.points
     tr = Trajectory(p[:, 0], p[:, 1:4], p[:, 4:7], p[:, 7], summary, "point-mass")

@@ -733,14 +733,17 @@ class ShotPath:
     end: np.ndarray          # (7,) t and state where the path ended
 
 
+_NO_STATIONS = np.zeros(0)
+
+
 def shot_path(projectile, atmosphere, y0, *, dt: float, t_max: float, x_max: float, y_floor: float, mode: int,
               xs=(), step: float = 0.0, wind=(0.0, 0.0, 0.0), gravity: float = G0) -> ShotPath:
     """One shot's RK4 path with its events and output points, all compiled: ``mode`` OUT_RANGES (at ``xs``),
     OUT_STEP_RANGE / OUT_STEP_TIME (every ``step`` m / s), OUT_STEPS (every step)."""
     cd, rho_tab, a_tab, alt0, k0 = _tabled(projectile, atmosphere)
     r = _shot_kernel(np.asarray(y0, float).ravel(), float(dt), _n_max(dt, t_max), float(t_max), float(x_max),
-                     float(y_floor), cd, _slope_of(cd), rho_tab, a_tab, alt0, k0, np.asarray(wind, float),
-                     float(gravity), int(mode), np.asarray(xs, float).ravel(), float(step))
+                     float(y_floor), cd, _slope_of(cd), rho_tab, a_tab, alt0, k0, np.array(wind, float),
+                     float(gravity), int(mode), np.array(xs, float).ravel() if len(xs) else _NO_STATIONS, float(step))
     return ShotPath(*r)
 
 
