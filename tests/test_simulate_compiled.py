@@ -165,3 +165,52 @@ def test_the_cd_cell_hint_gives_the_plain_lookup_bit_for_bit():
         for hint in {i, i + 1, max(i - 1, 0), 0, 7, cd.shape[0] - 2}:
             got, cell, fcell = fast._cd_near(m, hint, float(hint), cd, slope)
             assert got == want and cell == i and fcell == float(i), (m, hint)
+
+
+# ---- the batch kernel (crossings: blocks in lock-step, structure of arrays) against the numpy RK4 integrator ----------
+
+@pytest.mark.parametrize("n", [50, 300])     # 50: the serial kernel; 300: the parallel (fastmath) one
+def test_batch_kernel_equals_the_numpy_rk4_at_the_same_step(n):
+    """Same RK4 at the same 15 ms step: the stations' positions agree far below the step error (the batch reads the
+    air as per-step lines from a reciprocal-sound-speed table, at most 1.4e-9 relative from the plain one)."""
+    from reconstruct.flight.integrate import Event, integrate
+    from reconstruct.flight.shot_path import muzzle_state
+    from reconstruct.flight.solvers.point_mass import PointMass
+    from reconstruct.physics.atmosphere import StandardAtmosphere
+    from reconstruct.physics.wind import ConstantWind
+    s = load_shot(ROOT / "cases" / "shot_308_175gr.toml")
+    p, atm = s.projectile, StandardAtmosphere()
+    rng = np.random.default_rng(7)
+    y0 = muzzle_state(792.48 * rng.uniform(0.97, 1.03, n), np.radians(rng.uniform(-0.5, 2.0, n)), n)
+    wind = (1.0, 0.0, -2.0)
+    X = [300.0, 1000.0]
+    t, y = fast.crossings(p, atm, y0, X, dt=0.015, wind=wind)
+    model = PointMass(p, atm, ConstantWind(tail=wind[0], vertical=wind[1], cross=wind[2]))
+    ev = [Event(f"x{x}", lambda t, y, i, x=x: y[:, 0] - x, direction=1) for x in X]
+    sol = integrate(model, 0.0, y0, 5.0, method="rk4", dt=0.015,
+                    events=ev + [Event("end", lambda t, y, i: y[:, 0] - 1001.0, terminal=True, direction=1)])
+    for k, x in enumerate(X):
+        hit = sol.events[f"x{x}"]
+        np.testing.assert_allclose(t[:, k], hit.t, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(y[:, k, :3], hit.y[:, :3], rtol=0, atol=1e-6)
+        np.testing.assert_allclose(y[:, k, 3:], hit.y[:, 3:], rtol=0, atol=2e-3)   # the kernel's end slope: k4
+
+
+def test_block_air_lines_are_the_air_table():
+    """_block_tables / _block_air_cells: density and 1 / (a GRID_STEP) from the lines of a height's cell equal the
+    plain table's interpolation there (to rounding) and the reciprocal of the interpolated speed of sound to 2e-9."""
+    from reconstruct.physics.atmosphere import StandardAtmosphere
+    from reconstruct.physics.drag import GRID_STEP
+    s = load_shot(ROOT / "cases" / "shot_308_175gr.toml")
+    cd, rho_tab, a_tab, alt0, _ = fast._tabled(s.projectile, StandardAtmosphere())
+    air, cdt = fast._block_tables(cd, rho_tab, a_tab)
+    hy = np.random.default_rng(2).uniform(-900.0, 15000.0, 4000)
+    C = np.empty((4, hy.size))
+    fast._block_air_cells(hy, alt0, air, C)
+    u = (hy + alt0) / fast.ALT_STEP
+    k = u.astype(int)
+    rho_plain = rho_tab[k] + (u - k) * (rho_tab[k + 1] - rho_tab[k])
+    a_plain = a_tab[k] + (u - k) * (a_tab[k + 1] - a_tab[k])
+    np.testing.assert_allclose(C[0] + u * C[1], rho_plain, rtol=1e-13)
+    np.testing.assert_allclose((C[2] + u * C[3]) * GRID_STEP * a_plain, 1.0, rtol=2e-9)   # measured: 1.4e-9
+    np.testing.assert_array_equal(cdt[:, 0], cd)

@@ -142,7 +142,8 @@ def _block_stage_py(w, keep, wt, S, T, A, Sn, wx, wy, wz, g, k0, alt0, top, C, c
 def _block_tables(cd_grid, rho_tab, a_tab):
     """The block kernel's tables: air (n, 4) = density, its increment, 1 / (a GRID_STEP), its increment per ALT_STEP
     cell; Cd (m, 2) = value, increment per GRID_STEP cell (the last increments 0). The reciprocal is interpolated
-    linearly in place of a: over a 5 m cell they differ by ~4e-10 relative (the second-order term of 1/a)."""
+    linearly in place of a: over a 5 m cell they differ by at most 1.4e-9 relative (the second-order term of 1/a;
+    tests/test_simulate_compiled.py)."""
     inv = 1.0 / (a_tab * GRID_STEP)
     air = np.empty((rho_tab.shape[0], 4))
     air[:, 0], air[:, 2] = rho_tab, inv
@@ -659,7 +660,9 @@ def _shot_kernel_py(y0, dt, n_max, t_max, x_max, y_floor, cd_grid, cd_slope, rho
         for j in range(m):
             seg[j] = min(max(_searchsorted_right(Y[:, 0], n, X[j]) - 1, 0), n - 2)
         th = _hermite_roots(Y, seg, 0, X, dt, wind, g, k0, alt0, cd_grid, rho_tab, a_tab)
-        extra = mode == OUT_STEP_RANGE and (m == 0 or seg[m - 1] * dt + th[m - 1] * ((seg[m - 1] + 1) * dt - seg[m - 1] * dt) < t_end - 1e-12)
+        last = seg[m - 1] if m else 0
+        extra = mode == OUT_STEP_RANGE and (m == 0 or last * dt + th[m - 1] * ((last + 1) * dt - last * dt)
+                                            < t_end - 1e-12)
         times = np.empty(m + 1 if extra else m)
         states = np.empty((times.shape[0], 6))
         for j in range(m):
