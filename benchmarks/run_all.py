@@ -30,8 +30,6 @@ sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(ROOT / "tests"))
 
 SHOT = "cases/shot_308_175gr.toml"
-SIX_DOF_ARGS = ["simulate", "--bullet", "mccoy-308-168-m852-6dof", "--mv", "2600 ft/s", "--qe", "1 deg",
-                "--model", "6dof", "--max-range"]   # + "1000 m" (--quick: "200 m")
 RADAR = "cases/sessions/radar_308_crosswind.toml"
 DEFAULT_OUT = HERE / "results.md"
 
@@ -89,7 +87,7 @@ def _import(name: str):
 def _need(module, attr: str):
     fn = getattr(module, attr, None)
     if fn is None:
-        raise NotMeasured(f"benchmarks/{module.__name__}.py has no {attr}()")
+        raise NotMeasured(f"benchmarks/{module.__name__}.py has no {attr}")
     return fn
 
 
@@ -166,20 +164,33 @@ def startup(q: bool) -> list[Row]:
 
 
 def six_dof(q: bool) -> list[Row]:
-    rows = []
-    args = SIX_DOF_ARGS + ["200 m" if q else "1000 m"]
-    wall, _, _ = _process(args, 1 if q else 5)
-    rows.append(Row("six_dof_cli", f"6-DOF `simulate` to {args[-1]}, CLI (table output), whole process", wall,
-                    unit="s", target="< 0.5 s" if not q else "(quick; target at 1000 m)",
-                    passed=(wall < 0.5) if not q else None,
-                    note="`reconstruct " + " ".join(a if " " not in a else f"'{a}'" for a in args) + "`, median"))
-    try:
-        b6 = _import("bench_six_dof")
-        t = _need(b6, "one_trajectory_seconds")(n=2 if q else 7) * 1e3
-        rows.append(Row("six_dof_inprocess", "6-DOF one trajectory to 1000 m, in-process", t, unit="ms",
-                        target="< 20 ms", passed=t < 20, note="bench_six_dof.one_trajectory_seconds (best of n)"))
-    except NotMeasured as exc:
-        rows.append(Row("six_dof_inprocess", "6-DOF one trajectory to 1000 m, in-process", note=f"not measured: {exc}"))
+    """bench_six_dof's case (McCoy's M852 to 1000 m, every RK4 step an output point): the whole process and
+    simulate(shot) in-process, timed with its own helper."""
+    import tempfile
+
+    from reconstruct.flight.simulate import simulate
+    from reconstruct.inputs.shot import load_shot
+    b6 = _import("bench_six_dof")
+    if not hasattr(b6, "CASE") and hasattr(b6, "one_trajectory_seconds"):   # its earlier form
+        t = b6.one_trajectory_seconds(n=2 if q else 7) * 1e3
+        return [Row("six_dof_inprocess", "6-DOF one trajectory to 1000 m, in-process", t, unit="ms",
+                    target="< 20 ms", passed=t < 20, note="bench_six_dof.one_trajectory_seconds (best of n)"),
+                Row("six_dof_cli", "6-DOF `simulate` to 1000 m, CLI", note="not measured: bench_six_dof.py has no CASE")]
+    case, timed = _need(b6, "CASE"), _need(b6, "timed")
+    to = "200 m" if q else "1000 m"
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "six_dof.toml"
+        path.write_text(case.replace('max_range = "1000 m"', f'max_range = "{to}"'))
+        wall, _, _ = _process(["simulate", str(path)], 1 if q else 5)
+        shot = load_shot(path)
+    rows = [Row("six_dof_cli", f"6-DOF `simulate` to {to}, CLI (table output), whole process", wall, unit="s",
+                target="< 0.5 s" if not q else "(quick; target at 1000 m)", passed=(wall < 0.5) if not q else None,
+                note="bench_six_dof.CASE (M852, every RK4 step an output point), median after a warm-up run")]
+    simulate(shot)   # the compiled kernels loaded
+    med, _ = timed(lambda: simulate(shot), 3 if q else 15)
+    rows.append(Row("six_dof_inprocess", f"6-DOF one flight to {to}, in-process `simulate(shot)`", med * 1e3,
+                    unit="ms", target="< 20 ms" if not q else "(quick; target at 1000 m)",
+                    passed=(med * 1e3 < 20) if not q else None, note="bench_six_dof.CASE and .timed (median)"))
     return rows
 
 
