@@ -278,6 +278,7 @@ def _phase(i, t, y, t_end, dt, events, ev, floor, n, ts, ys, par, phys, flags, a
     from row ``n`` on (row n - 1 holds the start); with ``events``, stopped at the first terminal event. As
     integrate(..., method="rk4", record=True) advances one trajectory. Returns (rows written, t, event or -1)."""
     K = np.empty((4, 6))
+    kk = np.empty(6)
     tmp = np.empty(6)
     yn = np.empty(6)
     f1 = np.empty(6)
@@ -291,16 +292,19 @@ def _phase(i, t, y, t_end, dt, events, ev, floor, n, ts, ys, par, phys, flags, a
     while alive and steps < MAX_STEPS:
         steps += 1
         h = min(dt, t_end - t)
-        _deriv(t, y, i, par, phys, flags, atm_tab, atm_sc, cd_grid, w_starts, w_vecs, K[0])
-        for c in range(6):
-            tmp[c] = y[c] + h / 2 * K[0, c]
-        _deriv(t + h / 2, tmp, i, par, phys, flags, atm_tab, atm_sc, cd_grid, w_starts, w_vecs, K[1])
-        for c in range(6):
-            tmp[c] = y[c] + h / 2 * K[1, c]
-        _deriv(t + h / 2, tmp, i, par, phys, flags, atm_tab, atm_sc, cd_grid, w_starts, w_vecs, K[2])
-        for c in range(6):
-            tmp[c] = y[c] + h * K[2, c]
-        _deriv(t + h, tmp, i, par, phys, flags, atm_tab, atm_sc, cd_grid, w_starts, w_vecs, K[3])
+        for stage in range(4):   # one call site of the inlined derivative (smaller code: compile, cache load)
+            if stage == 0:
+                ts_ = t
+                for c in range(6):
+                    tmp[c] = y[c]
+            else:
+                w = h / 2 if stage < 3 else h
+                ts_ = t + w
+                for c in range(6):
+                    tmp[c] = y[c] + w * K[stage - 1, c]
+            _deriv(ts_, tmp, i, par, phys, flags, atm_tab, atm_sc, cd_grid, w_starts, w_vecs, kk)
+            for c in range(6):
+                K[stage, c] = kk[c]
         for c in range(6):
             yn[c] = y[c] + h / 6 * (K[0, c] + 2 * K[1, c] + 2 * K[2, c] + K[3, c])
         tn = t + h
@@ -387,8 +391,9 @@ def _read_rows(i, n, ts, ys, rows, kind, value, out, par, phys, flags, atm_tab, 
             continue
         t0, t1 = ts[si], ts[si + 1]
         y0, y1 = ys[si], ys[si + 1]
-        _deriv(t0, y0, i, par, phys, flags, atm_tab, atm_sc, cd_grid, w_starts, w_vecs, f0)
-        _deriv(t1, y1, i, par, phys, flags, atm_tab, atm_sc, cd_grid, w_starts, w_vecs, f1)
+        for e in range(2):   # one call site of the inlined derivative
+            _deriv(t0 if e == 0 else t1, y0 if e == 0 else y1, i, par, phys, flags, atm_tab, atm_sc, cd_grid,
+                   w_starts, w_vecs, f0 if e == 0 else f1)
         h = t1 - t0
         if kd == 0:
             theta = (tg - t0) / (h if h > 0 else 1.0)
