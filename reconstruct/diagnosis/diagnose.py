@@ -20,7 +20,9 @@ Pipeline (``diagnose(session)``):
    the chi2 distribution ("not explained" when improbable AND large); outlying values, exact duplicate rows,
    and a catalogue with no applicable candidate are named in the verdict.
 
-Every run of the model is one call of the batched integrator over configs x shots.
+Every run of the model is one batch over configs x shots: the compiled extended point mass
+(reconstruct.flight.solvers.extended_point_mass_fast), or where it cannot hold the batch the numpy derivative through
+the batched integrator (the same RK4 steps, events and reading of the rows; ``COMPILED``).
 """
 
 from __future__ import annotations
