@@ -278,8 +278,9 @@ def record(directory: Path, exe: list[str], only: list[str] | None, skip_validat
     manifest = {
         "purpose": "golden outputs of issue 10 item 7: `python benchmarks/golden_outputs.py compare DIR`",
         "git_commit": _git("rev-parse", "HEAD"),
-        "git_dirty_files": [ln[3:] for ln in _git("status", "--porcelain", "--untracked-files=no").splitlines()
-                            if ln.strip()] if _git("rev-parse", "HEAD") != "unknown" else "unknown",
+        # `diff --name-only`: plain paths (the porcelain status lines lost their first character to the strip)
+        "git_dirty_files": _git("diff", "--name-only", "HEAD").splitlines()
+        if _git("rev-parse", "HEAD") != "unknown" else "unknown",
         "date_utc": _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat(),
         "cwd": "repository root",
         "env": {"CI": "true"},
