@@ -289,7 +289,7 @@ def _phase(i, t, y, t_end, dt, events, ev, floor, n, ts, ys, par, phys, flags, a
     stop_event = -1
     steps = 0
     alive = t < t_end
-    while alive and steps < MAX_STEPS:
+    while alive and steps < MAX_STEPS and n < ts.shape[0]:   # the record is sized for the run; never past it
         steps += 1
         h = min(dt, t_end - t)
         for stage in range(4):   # one call site of the inlined derivative (smaller code: compile, cache load)
