@@ -39,5 +39,9 @@ def pytest_sessionstart(session):
         from reconstruct.inputs.scene import load_case
         from reconstruct.inverse import solve
         solve(load_case(examples_dir() / "indoor-pistol-two-perforations.toml"), 600, 0)
+        # the diagnosis's compiled extended point mass (about 17 s CPU to compile in a fresh checkout)
+        from reconstruct.diagnosis.diagnose import diagnose
+        from reconstruct.inputs.observations import load_session
+        diagnose(load_session(examples_dir() / "sessions" / "radar_308_crosswind.toml"))
     except Exception as exc:   # never stop the run here: the tests report what is wrong
         print(f"conftest: warming the compiled kernels failed: {exc}")
