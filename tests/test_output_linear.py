@@ -163,3 +163,27 @@ def test_first_max_is_the_first_local_maximum(v):
     t = np.arange(len(v)) * 0.1
     got, want = S.first_max(t, np.asarray(v, float)), _first_max_loop(t, v)
     assert (math.isnan(got[0]) and math.isnan(want[0])) or got == want
+
+
+@pytest.mark.parametrize("by", ["range", "height"])
+def test_six_dof_kernel_tables_read_like_the_numpy_engine(by):
+    """The compiled kernel reads every table from one flat array (_pack): layered wind by range or height, the
+    air, the coefficient rows, the CMp_alpha yaw table, a CNp_alpha yaw table and Coriolis must give the numpy
+    engine's flight (same equations, same RK4 steps)."""
+    from reconstruct.physics.wind import LayeredWind
+    starts = (0.0, 60.0, 150.0) if by == "range" else (-50.0, 0.3, 1.0)
+    wind = LayeredWind(by, starts, ((1.0, 0.0, 3.0), (-2.0, 0.2, -4.0), (0.5, 0.0, 6.0)))
+    aero = AERO
+    if "CNp_alpha" not in aero.yaw_tables:   # a second yaw table, so that both lookups are read
+        cm = aero.yaw_tables["CMp_alpha"]
+        aero = replace(aero, yaw_tables={**aero.yaw_tables, "CNp_alpha": replace(cm, val=np.asarray(cm.val) * 0.05)})
+    base = _shot(max_range=200.0)
+    shot = replace(base, wind=wind, launch=replace(base.launch, latitude=math.radians(45.0), azimuth=math.radians(30.0)))
+    r = S.prepare(shot, aero, muzzle_yaw_rate=(25.0, 5.0))
+    assert r.env.wind_kind != 0 and r.env.coriolis
+    P, T = S._pack(r.aero, r.mass, r.env)
+    assert P[10] > 0 and P[11] > 0                                          # both yaw tables in use
+    a = S.run(r, "numba")
+    b = S.run(r, "numpy")
+    np.testing.assert_allclose(a[7], b[7], rtol=1e-10, atol=1e-10)          # every step's state
+    assert a[0] == b[0] == 2

@@ -72,10 +72,16 @@ def _pack(aero: aeromod.AeroSet, mass: float, env: Environment):
     um, mM, mA, mV = aero.packed_yaw("CMp_alpha")
     un, nM, nA, nV = aero.packed_yaw("CNp_alpha")
     d = aero.diameter
+    parts = (grid, vals, mM, mA, mV, nM, nA, nV, env.rho, env.a, env.wind_starts, env.wind_vecs)
+    offsets = np.cumsum([0] + [a.size for a in parts])[:-1]
     P = np.array([mass, d, math.pi * d * d / 4, aero.ix, aero.iy, env.gravity,
                   env.omega[0], env.omega[1], env.omega[2], 1.0 if env.coriolis else 0.0,
-                  float(um), float(un), env.z0, env.dz, float(env.wind_kind)])
-    return (P, grid, vals, mM, mA, mV, nM, nA, nV, env.rho, env.a, env.wind_starts, env.wind_vecs)
+                  float(um), float(un), env.z0, env.dz, float(env.wind_kind)]
+                 + [float(o) for o in offsets]                                     # P[15:27]: where each part starts
+                 + [float(grid.size), float(vals.shape[1]), float(mM.size), float(mA.shape[1]), float(nM.size),
+                    float(nA.shape[1]), float(env.rho.size), float(env.wind_starts.size)])   # P[27:35]: sizes
+    T = np.concatenate([np.ascontiguousarray(a, float).ravel() for a in parts])
+    return P, T
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -205,47 +211,51 @@ class SixDof:
 # numba engine: the same equations, scalar, inside a compiled RK4 loop
 # ---------------------------------------------------------------------------------------------------
 @njit(cache=True, inline="always")
-def _seg(grid, x):
-    n = grid.size
-    if x <= grid[0] or n == 1:
+def _seg(T, o, n, x):
+    """Segment of the ascending grid T[o:o+n] holding x, and the fraction in it (0 at or beyond the ends)."""
+    if x <= T[o] or n == 1:
         return 0, 0.0
-    if x >= grid[n - 1]:
+    if x >= T[o + n - 1]:
         return n - 1, 0.0
     lo, hi = 0, n - 1
     while hi - lo > 1:
         mid = (lo + hi) // 2
-        if grid[mid] <= x:
+        if T[o + mid] <= x:
             lo = mid
         else:
             hi = mid
-    return lo, (x - grid[lo]) / (grid[lo + 1] - grid[lo])
+    return lo, (x - T[o + lo]) / (T[o + lo + 1] - T[o + lo])
 
 
 @njit(cache=True, inline="always")
-def _yaw_row(A2, V, j, a2):
-    K = A2.shape[1]
-    if a2 <= A2[j, 0]:
-        return V[j, 0]
+def _yaw_row(T, oa, ov, K, j, a2):
+    """Row j of a yaw table (alpha^2 at T[oa:], values at T[ov:], K columns) at alpha^2 = a2."""
+    a = oa + j * K
+    v = ov + j * K
+    if a2 <= T[a]:
+        return T[v]
     for k in range(K - 1):
-        if a2 <= A2[j, k + 1]:
-            w = (a2 - A2[j, k]) / (A2[j, k + 1] - A2[j, k])
-            return V[j, k] + w * (V[j, k + 1] - V[j, k])
-    return V[j, K - 1]
+        if a2 <= T[a + k + 1]:
+            w = (a2 - T[a + k]) / (T[a + k + 1] - T[a + k])
+            return T[v + k] + w * (T[v + k + 1] - T[v + k])
+    return T[v + K - 1]
 
 
 @njit(cache=True, inline="always")
-def _yaw_nb(M, A2, V, mach, a2):
-    j, f = _seg(M, mach)
-    v0 = _yaw_row(A2, V, j, a2)
+def _yaw_nb(T, om, nm, oa, ov, K, mach, a2):
+    """A (Mach, alpha^2) table (Mach grid at T[om:om+nm]): linear in alpha^2 along each Mach row, then in Mach."""
+    j, f = _seg(T, om, nm, mach)
+    v0 = _yaw_row(T, oa, ov, K, j, a2)
     if f == 0.0:
         return v0
-    return v0 + f * (_yaw_row(A2, V, j + 1, a2) - v0)
+    return v0 + f * (_yaw_row(T, oa, ov, K, j + 1, a2) - v0)
 
 
 @njit(cache=True, inline="always")
-def _deriv_nb(y, D, j, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec):
-    """The derivative of the state y into row j of D (inlined where it is called: the tables are then not
-    reference-counted per call, which cost a quarter of the step)."""
+def _deriv_nb(y, D, j, P, T):
+    """The derivative of the state y into row j of D; P the scalars, T every table in one array (_pack): an
+    array handed to an inlined function is reference-counted at each call, which for 13 table arrays cost half
+    the step."""
     m, d, S, ix, iy, g = P[0], P[1], P[2], P[3], P[4], P[5]
     th, ps = y[7], y[8]
     ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ps), math.sin(ps)
@@ -254,29 +264,32 @@ def _deriv_nb(y, D, j, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, w
     k0, k1, k2 = st * cp, -ct, st * sp
     # wind
     wk = int(P[14])
+    ows, owv = int(P[25]), int(P[26])
     if wk == 0:
-        w0, w1, w2 = wvec[0, 0], wvec[0, 1], wvec[0, 2]
+        w0, w1, w2 = T[owv], T[owv + 1], T[owv + 2]
     else:
         c = y[0] if wk == 1 else y[1]
         jw = 0
-        for i in range(wst.size):
-            if wst[i] <= c:
+        for i in range(int(P[34])):
+            if T[ows + i] <= c:
                 jw = i
-        w0, w1, w2 = wvec[jw, 0], wvec[jw, 1], wvec[jw, 2]
+        w0, w1, w2 = T[owv + 3 * jw], T[owv + 3 * jw + 1], T[owv + 3 * jw + 2]
     u0, u1, u2 = y[3] - w0, y[4] - w1, y[5] - w2
     V2 = u0 * u0 + u1 * u1 + u2 * u2
     V = math.sqrt(V2)
     # atmosphere
     uu = (y[1] - P[12]) / P[13]
-    nz = rho_t.size
+    nz = int(P[33])
     if uu < 0.0:
         uu = 0.0
     if uu > nz - 1.000001:
         uu = nz - 1.000001
     ia = int(uu)
     fa = uu - ia
-    rho = rho_t[ia] + fa * (rho_t[ia + 1] - rho_t[ia])
-    a = a_t[ia] + fa * (a_t[ia + 1] - a_t[ia])
+    orh = int(P[23]) + ia
+    oas = int(P[24]) + ia
+    rho = T[orh] + fa * (T[orh + 1] - T[orh])
+    a = T[oas] + fa * (T[oas + 1] - T[oas])
     mach = V / a
     ux = u0 * x0 + u1 * x1 + u2 * x2
     ca = ux / V
@@ -287,28 +300,31 @@ def _deriv_nb(y, D, j, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, w
     s2 = 1.0 - ca * ca
     if s2 < 0.0:
         s2 = 0.0
-    i, f = _seg(grid, mach)
+    i, f = _seg(T, int(P[15]), int(P[27]), mach)
+    nv = int(P[28])
+    v = int(P[16]) + i * nv         # row i of the coefficient table
+    w = v + nv                      # row i + 1
     if f == 0.0:
-        cd0 = vals[i, 0]; cdd2 = vals[i, 1]; cla = vals[i, 2]; cla2 = vals[i, 3]; cma0 = vals[i, 4]
-        cma2 = vals[i, 5]; cmq = vals[i, 6]; clp = vals[i, 7]; cmpa = vals[i, 8]; cnpa = vals[i, 9]
+        cd0 = T[v + 0]; cdd2 = T[v + 1]; cla = T[v + 2]; cla2 = T[v + 3]; cma0 = T[v + 4]
+        cma2 = T[v + 5]; cmq = T[v + 6]; clp = T[v + 7]; cmpa = T[v + 8]; cnpa = T[v + 9]
     else:
-        cd0 = vals[i, 0] + f * (vals[i + 1, 0] - vals[i, 0])
-        cdd2 = vals[i, 1] + f * (vals[i + 1, 1] - vals[i, 1])
-        cla = vals[i, 2] + f * (vals[i + 1, 2] - vals[i, 2])
-        cla2 = vals[i, 3] + f * (vals[i + 1, 3] - vals[i, 3])
-        cma0 = vals[i, 4] + f * (vals[i + 1, 4] - vals[i, 4])
-        cma2 = vals[i, 5] + f * (vals[i + 1, 5] - vals[i, 5])
-        cmq = vals[i, 6] + f * (vals[i + 1, 6] - vals[i, 6])
-        clp = vals[i, 7] + f * (vals[i + 1, 7] - vals[i, 7])
-        cmpa = vals[i, 8] + f * (vals[i + 1, 8] - vals[i, 8])
-        cnpa = vals[i, 9] + f * (vals[i + 1, 9] - vals[i, 9])
+        cd0 = T[v + 0] + f * (T[w + 0] - T[v + 0])
+        cdd2 = T[v + 1] + f * (T[w + 1] - T[v + 1])
+        cla = T[v + 2] + f * (T[w + 2] - T[v + 2])
+        cla2 = T[v + 3] + f * (T[w + 3] - T[v + 3])
+        cma0 = T[v + 4] + f * (T[w + 4] - T[v + 4])
+        cma2 = T[v + 5] + f * (T[w + 5] - T[v + 5])
+        cmq = T[v + 6] + f * (T[w + 6] - T[v + 6])
+        clp = T[v + 7] + f * (T[w + 7] - T[v + 7])
+        cmpa = T[v + 8] + f * (T[w + 8] - T[v + 8])
+        cnpa = T[v + 9] + f * (T[w + 9] - T[v + 9])
     if P[10] > 0.0 or P[11] > 0.0:
         ad = math.degrees(math.atan2(math.sqrt(s2), ca))
         a2d = ad * ad
         if P[10] > 0.0:
-            cmpa = _yaw_nb(mM, mA, mV, mach, a2d)
+            cmpa = _yaw_nb(T, int(P[17]), int(P[29]), int(P[18]), int(P[19]), int(P[30]), mach, a2d)
         if P[11] > 0.0:
-            cnpa = _yaw_nb(nM, nA, nV, mach, a2d)
+            cnpa = _yaw_nb(T, int(P[20]), int(P[31]), int(P[21]), int(P[22]), int(P[32]), mach, a2d)
     p, q, r = y[9], y[10], y[11]
     qd = 0.5 * rho * S
     cd = cd0 + cdd2 * s2
@@ -382,7 +398,7 @@ def _root(y0, f0, y1, f1, h, comp, offset, tmp):
 
 
 @njit(cache=True)
-def _run_one(y0, dt, t_max, x_max, h_ground, record, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec,
+def _run_one(y0, dt, t_max, x_max, h_ground, record, P, T,
              ev_t, ev_y, cap0=1024):
     """RK4 from y0 until ground / max range / t_max. ev_t (3,), ev_y (3, 12): level, apex, end.
     ``record``: 0 nothing, 1 the time and state of every step, 2 also its derivative (for the Hermite dense output);
@@ -402,7 +418,7 @@ def _run_one(y0, dt, t_max, x_max, h_ground, record, P, grid, vals, mM, mA, mV, 
     ts = np.empty(cap)
     ys = np.empty((cap, k))
     fs = np.empty((fcap, k))
-    _deriv_nb(y, K, 0, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec)
+    _deriv_nb(y, K, 0, P, T)
     n = 0
     t = 0.0
     if record:
@@ -432,7 +448,7 @@ def _run_one(y0, dt, t_max, x_max, h_ground, record, P, grid, vals, mM, mA, mV, 
                     yt[c] = y1[c]
                 if not ok:
                     break
-            _deriv_nb(yt, K, s + 1, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec)
+            _deriv_nb(yt, K, s + 1, P, T)
         if not ok:
             status = -2
             break
@@ -462,7 +478,7 @@ def _run_one(y0, dt, t_max, x_max, h_ground, record, P, grid, vals, mM, mA, mV, 
             # the last recorded step ends at the stop point (its end derivative from the rhs there)
             for c in range(k):
                 y1[c] = tmp[c]
-            _deriv_nb(y1, K, 4, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec)
+            _deriv_nb(y1, K, 4, P, T)
             t = t_stop
         else:
             t = t + h
@@ -496,14 +512,13 @@ def _run_one(y0, dt, t_max, x_max, h_ground, record, P, grid, vals, mM, mA, mV, 
 
 
 @njit(cache=True)
-def _run_batch(Y0, dt, t_max, x_max, h_ground, P, grid, vals, mM, mA, mV, nM, nA, nV, rho_t, a_t, wst, wvec):
+def _run_batch(Y0, dt, t_max, x_max, h_ground, P, T):
     N, k = Y0.shape
     EV_T = np.empty((N, 3))
     EV_Y = np.empty((N, 3, k))
     ST = np.empty(N, np.int64)
     for i in range(N):
-        st, n, ts, ys, fs = _run_one(Y0[i], dt, t_max, x_max, h_ground, 0, P, grid, vals, mM, mA, mV,
-                                     nM, nA, nV, rho_t, a_t, wst, wvec, EV_T[i], EV_Y[i])
+        st, n, ts, ys, fs = _run_one(Y0[i], dt, t_max, x_max, h_ground, 0, P, T, EV_T[i], EV_Y[i])
         ST[i] = st
     return ST, EV_T, EV_Y
 
