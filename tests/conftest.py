@@ -43,5 +43,21 @@ def pytest_sessionstart(session):
         from reconstruct.diagnosis.diagnose import diagnose
         from reconstruct.inputs.observations import load_session
         diagnose(load_session(examples_dir() / "sessions" / "radar_308_crosswind.toml"))
+        # the 6-DOF kernels (one flight and a batch): about 8 s CPU each to compile
+        import math
+        from dataclasses import replace
+
+        from reconstruct import scaleout
+        from reconstruct.flight.simulate import simulate
+        from reconstruct.inputs.shot import Launch, ModelSettings, Shot
+        from reconstruct.physics import aero as aeromod
+        from reconstruct.physics.atmosphere import StandardAtmosphere
+        from reconstruct.projectiles import bullets
+        proj = replace(bullets.load("mccoy-308-168-sierra-m852"), diameter=aeromod.mccoy_308_168().diameter)
+        shot = Shot(proj, StandardAtmosphere(), Launch(792.48, math.radians(0.6), muzzle_height=2.0),
+                    model=ModelSettings(solver="6dof", max_range=20.0))
+        simulate(shot)
+        scaleout.six_dof_monte_carlo(replace(shot, model=ModelSettings(max_range=20.0)), 2, seed=0, chunk=2,
+                                     progress=None)
     except Exception as exc:   # never stop the run here: the tests report what is wrong
         print(f"conftest: warming the compiled kernels failed: {exc}")
