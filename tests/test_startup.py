@@ -72,6 +72,15 @@ def test_simulate_json_loads_no_recording_tui_or_plotting_library():
     assert "rich" not in heavy, "the --json output needs no Rich console"
 
 
+def test_the_diagnosis_loads_no_scipy_stats():
+    """chi2.sf and norm.cdf come from scipy.special (the same routines): scipy.stats is 0.3-0.5 s of import."""
+    code = ("import sys, reconstruct.diagnosis.diagnose, reconstruct.diagnosis.unexplained, "
+            "reconstruct.diagnosis.stability; print('scipy.stats' in sys.modules)")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip() == "False"
+
+
 def test_bullets_db_flag_still_reaches_the_database(tmp_path):
     # the main callback configures the bullet library only when it is given a folder or is loaded already
     rc, _, _ = _loaded_by(["--bullets-db", str(tmp_path / "missing"), "bullets", "list", "--json"])

@@ -32,7 +32,8 @@ from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 from scipy.optimize import least_squares, lsq_linear
-from scipy.stats import chi2 as chi2_distribution
+# scipy.special, not scipy.stats (0.3-0.5 s of import): chi2.sf is chdtrc(k, x) and norm.cdf is ndtr, the same routines
+from scipy.special import chdtrc
 
 from reconstruct.diagnosis import effects as fx
 from reconstruct.diagnosis.effects import CATALOGUE, Context, ExtendedPointMass, Setup
@@ -1179,7 +1180,7 @@ def judge_fit(chi2: float, n: int, k: int) -> FitQuality:
     """Is the best model's chi2 consistent with the stated sigmas? (NOT_EXPLAINED_P and _FACTOR.)"""
     dof = max(n - k, 1)
     ratio = chi2 / dof if math.isfinite(chi2) else math.inf
-    p = float(chi2_distribution.sf(chi2, dof)) if math.isfinite(chi2) else 0.0
+    p = float(chdtrc(dof, chi2)) if math.isfinite(chi2) else 0.0
     explained = not (p < NOT_EXPLAINED_P and ratio > NOT_EXPLAINED_FACTOR)
     return FitQuality(chi2=chi2, dof=dof, chi2_per_dof=ratio, p_value=p, explained=explained,
                       rule=f"not explained when p < {NOT_EXPLAINED_P:g} (chi2 with {dof} degrees of freedom) "

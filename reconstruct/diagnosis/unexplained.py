@@ -34,8 +34,8 @@ import math
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve
 from scipy.optimize import minimize
-from scipy.stats import chi2 as chi2_distribution
-from scipy.stats import norm
+# scipy.special, not scipy.stats (0.3-0.5 s of import): chi2.sf is chdtrc(k, x) and norm.cdf is ndtr, the same routines
+from scipy.special import chdtrc, ndtr
 
 from reconstruct.diagnosis.effects import CATALOGUE
 from reconstruct.inputs.observations import ANCHORS, COLUMN_OF, LABEL_OF, QUANTITIES, UNIT_OF
@@ -61,7 +61,7 @@ def runs_test(z: np.ndarray) -> tuple[float | None, float]:
     mu = 2.0 * n1 * n2 / n + 1.0
     var = 2.0 * n1 * n2 * (2.0 * n1 * n2 - n) / (n * n * (n - 1.0))
     stat = (runs - mu) / math.sqrt(var) if var > 0 else 0.0
-    return float(stat), float(norm.cdf(stat))
+    return float(stat), float(ndtr(stat))
 
 
 def ljung_box(z: np.ndarray, lags: int | None = None) -> tuple[float, int, float]:
@@ -73,7 +73,7 @@ def ljung_box(z: np.ndarray, lags: int | None = None) -> tuple[float, int, float
         return 0.0, h, 1.0
     rho = np.array([float(z[k:] @ z[:-k]) / den for k in range(1, h + 1)])
     q = n * (n + 2.0) * float(np.sum(rho**2 / (n - np.arange(1, h + 1))))
-    return q, h, float(chi2_distribution.sf(q, h))
+    return q, h, float(chdtrc(h, q))
 
 
 def holm(pvalues: list[float], alpha: float = ALPHA) -> list[bool]:
@@ -239,7 +239,7 @@ def _group_test(z, prob, groups):
             stat += float(np.sum(z[mm])) ** 2 / mm.sum()
             dof += 1
         if dof:
-            res.append((label, kind, m, stat, dof, float(chi2_distribution.sf(stat, dof))))
+            res.append((label, kind, m, stat, dof, float(chdtrc(dof, stat))))
     return res
 
 
