@@ -218,6 +218,13 @@ def compute(shot, spec: FiringTableSpec, progress=None, workers: int | None = No
     N = qe.size
     notes = [spec.note] if spec.note else []
     f = spec.factors.at(qe) if spec.factors is not None else Factors(np.ones(N), np.ones(N), np.ones(N))
+    if rocket_for_projectile(shot.projectile) is None:   # checked once here, not in every block (task)
+        if shot.model.solver != "point-mass":
+            raise InputError(shot.source, "model.solver", "point-mass for a firing table of a projectile without a "
+                             "motor (rockets from bullets_db use the rocket 6-DOF)", shot.model.solver)
+        if spec.factors is not None and (spec.factors.thrust is not None or spec.factors.lift is not None):
+            raise InputError(shot.source, "fitting_factors.F_b" if spec.factors.thrust is not None else "fitting_factors.F_l",
+                             "only K (a drag factor) for a projectile without a motor", "given")
     step = ELEVATIONS_PER_BLOCK * B
     blocks = [slice(a, min(a + step, N)) for a in range(0, N, step)]
     tasks = [(shot, spec, qe[b], dv[b], wind[b], dens[b], snd[b],
@@ -272,7 +279,7 @@ def compute(shot, spec: FiringTableSpec, progress=None, workers: int | None = No
 
 def _fly(shot, spec, qe, dv, wind, dens, snd, f, progress=None):
     """(solver, level time, level state, apex state) of the trajectories at elevations ``qe`` with the
-    perturbations (dv, wind, dens, snd) and fitting factors ``f``, one batched call."""
+    perturbations (dv, wind, dens, snd) and fitting factors ``f``, one batched call (inputs checked by compute)."""
     N = qe.size
     mv = shot.launch.muzzle_velocity
     rk = rocket_for_projectile(shot.projectile)
@@ -283,27 +290,20 @@ def _fly(shot, spec, qe, dv, wind, dens, snd, f, progress=None):
                                wind_offset=wind, density_scale=dens, sound_scale=snd, stop="level",
                                t_max=shot.model.max_time, progress=progress)
         return solver, res["level_t"], res["level"], res["apex"]
-    else:
-        if shot.model.solver != "point-mass":
-            raise InputError(shot.source, "model.solver", "point-mass for a firing table of a projectile without a "
-                             "motor (rockets from bullets_db use the rocket 6-DOF)", shot.model.solver)
-        if spec.factors is not None and (spec.factors.thrust is not None or spec.factors.lift is not None):
-            raise InputError(shot.source, "fitting_factors.F_b" if spec.factors.thrust is not None else "fitting_factors.F_l",
-                             "only K (a drag factor) for a projectile without a motor", "given")
-        solver = "point-mass"
-        y0 = np.zeros((N, 6))
-        v0 = mv + dv
-        y0[:, 3] = v0 * np.cos(qe)
-        y0[:, 4] = v0 * np.sin(qe)
-        # the one point-mass derivative, the perturbations as its per-trajectory parameters
-        rhs = PointMass.in_environment(shot.projectile, Environment.of_shot(shot), wind_offset=wind, density_scale=dens,
-                                       sound_scale=snd, drag_scale=np.asarray(f.drag, float))
-        m = shot.model
-        events = [Event("apex", lambda t, y, i: y[:, 4], direction=-1),
-                  Event("level", lambda t, y, i: y[:, 1], terminal=True, direction=-1)]
-        sol = integrate(rhs, 0.0, y0, m.max_time, method=m.method, dt=m.dt, rtol=m.rtol, atol=m.atol,
-                        max_step=m.max_step, events=events, progress=progress)
-        return solver, sol.events["level"].t, sol.events["level"].y, sol.events["apex"].y
+    solver = "point-mass"
+    y0 = np.zeros((N, 6))
+    v0 = mv + dv
+    y0[:, 3] = v0 * np.cos(qe)
+    y0[:, 4] = v0 * np.sin(qe)
+    # the one point-mass derivative, the perturbations as its per-trajectory parameters
+    rhs = PointMass.in_environment(shot.projectile, Environment.of_shot(shot), wind_offset=wind, density_scale=dens,
+                                   sound_scale=snd, drag_scale=np.asarray(f.drag, float))
+    m = shot.model
+    events = [Event("apex", lambda t, y, i: y[:, 4], direction=-1),
+              Event("level", lambda t, y, i: y[:, 1], terminal=True, direction=-1)]
+    sol = integrate(rhs, 0.0, y0, m.max_time, method=m.method, dt=m.dt, rtol=m.rtol, atol=m.atol,
+                    max_step=m.max_step, events=events, progress=progress)
+    return solver, sol.events["level"].t, sol.events["level"].y, sol.events["apex"].y
 
 
 def _fly_task(task):
