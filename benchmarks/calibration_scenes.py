@@ -205,7 +205,7 @@ def group_regions(result, groups: list, seed: int) -> dict:
         if res.status == "ok":
             e, n, w, br = origins._restricted(res, adm, log_pi)
             if (w > 0).any():
-                d = origins._PathDensity(e, n, w, br, pc.path_items()[0].position, rng)
+                d = origins._PathDensity(e, n, w, br, pc.path_items()[0].position, rng, adm, log_pi)
         dens.append(d)
     out = {}
     for g in groups:

@@ -29,7 +29,7 @@ for idx in range(n0, n1):
     dens = []
     for pc, r in zip(subs, res.paths, strict=True):
         e, n, w, br = origins._restricted(r, adm, log_pi)
-        dens.append(origins._PathDensity(e, n, w, br, pc.path_items()[0].position, rng))
+        dens.append(origins._PathDensity(e, n, w, br, pc.path_items()[0].position, rng, adm, log_pi))
     _, _, pts, wj = origins._group_integral(dens, [0, 1], log_pi)
     wn = wj / wj.sum()
     xy = np.array(sc.shooters[0][:2])[None, :]

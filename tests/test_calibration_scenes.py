@@ -160,9 +160,7 @@ def test_joint_95_region_covers_at_the_matched_setting(sigma):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("sigma", [pytest.param(0.5, marks=pytest.mark.xfail(
-    reason="issue 12 item 7, open: the joint 50 % region under-covers at 0.5 deg (41.5 +- 3.5 % at n = 200; "
-           "benchmarks/calibration_scenes_results.md)", strict=False)), 2.0])
+@pytest.mark.parametrize("sigma", [0.5, 2.0])
 def test_joint_50_region_covers_at_the_matched_setting(sigma):
     c = cs.coverage_table(_matched(sigma)[("one2", sigma)])["joint"]
     lo, hi = cs.BANDS[0.5]

@@ -196,3 +196,45 @@ def test_compiled_kernel_sum_is_the_numpy_one():
     b = origins._kernel_sum_numpy(s, phi, ss, pp, 0.05, 0.3)
     assert a.max() > 1.0
     np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-12)
+
+
+def _box_density(prior_slope, corrected, n=40000, seed=3):
+    """A path density from solutions drawn from a prior over the box 0..100 m x 0..100 m (likelihood flat: the density
+    must be that prior), with its impact 60 m south of the box's middle."""
+    rng = np.random.default_rng(seed)
+
+    def admissible(E, N):
+        E, N = np.asarray(E), np.asarray(N)
+        return (E >= 0) & (E <= 100) & (N >= 0) & (N <= 100)
+
+    z = (math.exp(prior_slope * 100) - 1) / prior_slope * 100 if prior_slope else 1e4
+
+    def log_pi(xy):
+        return prior_slope * xy[:, 0] - math.log(z)
+
+    # east from the prior exp(slope * E) by inversion, north uniform
+    u = rng.random(n)
+    e = np.log1p(u * (math.exp(prior_slope * 100) - 1)) / prior_slope if prior_slope else 100 * u
+    nn = 100 * rng.random(n)
+    d = origins._PathDensity(e, nn, np.full(n, 1.0 / n), np.zeros(n, int), (50.0, -60.0), rng,
+                             admissible if corrected else None, log_pi if corrected else None)
+    return d, log_pi
+
+
+@pytest.mark.parametrize("slope", [0.0, 0.02])
+def test_path_density_holds_its_value_at_the_edge_of_the_admissible_area(slope):
+    """Kernel estimates sag at a hard limit (half the kernel falls outside): divided by the prior mass the kernel holds
+    there, the density at the box's edges and corners is the prior itself, as in the middle (closed form: the
+    solutions are draws from the prior). Uncorrected, the same estimate is ~half at an edge (the test can fail)."""
+    d, log_pi = _box_density(slope, corrected=True)
+    raw, _ = _box_density(slope, corrected=False)
+    t = np.linspace(5.0, 95.0, 19)
+    edges = np.concatenate([np.stack([t, np.full_like(t, 0.5)], 1), np.stack([t, np.full_like(t, 99.5)], 1),
+                            np.stack([np.full_like(t, 0.5), t], 1), np.stack([np.full_like(t, 99.5), t], 1)])
+    middle = np.stack(np.meshgrid(np.linspace(30, 70, 5), np.linspace(30, 70, 5)), -1).reshape(-1, 2)
+    for pts in (edges, middle):
+        ratio = d(pts) / np.exp(log_pi(pts))
+        assert np.mean(ratio) == pytest.approx(1.0, abs=0.06)
+    assert np.mean(raw(edges) / np.exp(log_pi(edges))) < 0.7
+    corners = np.array([[0.5, 0.5], [99.5, 0.5], [0.5, 99.5], [99.5, 99.5]])
+    assert np.mean(d(corners) / np.exp(log_pi(corners))) == pytest.approx(1.0, abs=0.15)

@@ -159,6 +159,33 @@ def test_hpd_of_a_known_density_holds_its_mass_and_area():
     assert 0.85 * wedge < reg[0.95]["area_m2"] < 1.02 * wedge
 
 
+@pytest.mark.parametrize("corrected", [True, False])
+def test_hpd_region_of_a_density_cut_by_a_limit_is_the_smallest(corrected, monkeypatch):
+    """A density per plan area rising linearly with range, (r - 100 m), over 100-200 m and +-1 deg, cut by a
+    max-range limit at 200 m where it is highest: its 50 % HPD region is the wedge from r50 = 174.6 m (quadrature) to
+    the limit, 166.1 m^2. A kernel estimate sags at the limit, so its densest part moves inward and the region grows
+    (+8 %); divided by the kernel's share inside the admissible area it is the wedge. The correction off
+    (EDGE_SHARE_FLOOR huge: every share below it) shows the test can fail."""
+    import reconstruct.inverse.regions as regions
+    from scipy import integrate, optimize
+    if not corrected:
+        monkeypatch.setattr(regions, "EDGE_SHARE_FLOOR", 1e9)
+    rng = np.random.default_rng(1)
+    r = rng.uniform(100, 200, 20000)
+    r = r[rng.uniform(0, 1, r.size) < (r - 100) * r / (100 * 200)][:2000]   # radial pdf (r - 100) r
+    b = np.radians(rng.uniform(-1, 1, r.size))
+    reg = hpd_regions(r * np.sin(b), r * np.cos(b), np.ones(r.size), np.zeros(r.size, int), (0.5,), (0.0, 0.0),
+                      admissible=lambda E, N: np.hypot(E, N) <= 200.0)
+    f = lambda x: (x - 100) * x  # noqa: E731
+    total = integrate.quad(f, 100, 200)[0]
+    r50 = optimize.brentq(lambda a: integrate.quad(f, a, 200)[0] / total - 0.5, 100, 200)
+    wedge = math.radians(2.0) / 2 * (200 ** 2 - r50 ** 2)
+    if corrected:
+        assert reg[0.5]["area_m2"] == pytest.approx(wedge, rel=0.04)
+    else:
+        assert reg[0.5]["area_m2"] > 1.05 * wedge
+
+
 def test_regions_hold_their_mass_and_stay_where_solutions_are(pistol_res):
     sh = pistol_res.summary["shooter"]
     sol = pistol_res.solutions

@@ -17,7 +17,11 @@ four times smaller or larger (the prior sensitivity).
 
 The densities p_i(x) are kernel estimates from each path's weighted solutions (resampled to RESAMPLE points), in the
 coordinates the credible regions use -- log range and bearing from that path's first impact, with a Gaussian
-kernel per range branch (Scott's rule) -- over R^2 per plan area. The integrals are Monte Carlo over the group's pooled
+kernel per range branch (Scott's rule) -- per plan area, each divided by the prior mass its kernel holds at x
+(the share of the kernel inside the admissible area, weighted by the scene prior relative to its value at x). Without
+that correction a kernel estimate sags to half its value at the edge of the admissible area, and the product of two
+sagging densities to a quarter: the joint regions of shooters near the plan limits missed their truths (issue 12,
+benchmarks/calibration_scenes_results.md). With it the estimate is the exact prior times a smoothed likelihood. The integrals are Monte Carlo over the group's pooled
 points (a mixture of its paths' posteriors as the proposal), with their standard error. The joint region of a group is
 the HPD region (regions.hpd_regions) of the pooled points weighted by prod p_i / sum p_j, the importance weights of the
 joint posterior.
@@ -35,6 +39,7 @@ from reconstruct.inverse.regions import hpd_regions
 from reconstruct.inverse.weights import effective_size
 
 RESAMPLE = 2000            # points per path for the densities and the integrals
+EDGE_NODES = 8             # per axis: the stratified normal nodes (8 x 8) that measure a kernel's prior mass
 AREA_GRID = 400            # cells per side of the grid that measures the admissible area
 SENSITIVITY = (0.25, 4.0)  # the admissible area scaled by these: how the groupings' posteriors move
 FITS_OTHERS = 0.05         # a path shares an origin with some other path with less than this probability: flagged
@@ -69,7 +74,8 @@ class _PathDensity:
     """p_i(x) per plan area from one path's weighted solutions: Gaussian kernels in (log range, bearing) from its first
     impact, one bandwidth pair per range branch (Scott's rule on the branch's effective size)."""
 
-    def __init__(self, e, n, w, branch, origin, rng):
+    def __init__(self, e, n, w, branch, origin, rng, admissible=None, log_pi=None):
+        self.admissible, self.log_pi = admissible, log_pi
         m = (w > 0) & np.isfinite(e) & np.isfinite(n)
         e, n, w, branch = e[m], n[m], w[m] / w[m].sum(), np.asarray(branch)[m]
         self.origin = np.asarray(origin[:2], float)
@@ -107,8 +113,39 @@ class _PathDensity:
         for b, (hs, hp) in self.kern.items():
             mb = self.branch == b
             out += _kernel_sum(s, phi, np.ascontiguousarray(self.s[mb]), np.ascontiguousarray(self.phi[mb]), hs, hp) \
-                / (2 * math.pi * hs * hp * RESAMPLE)
+                / (2 * math.pi * hs * hp * RESAMPLE) / self._prior_mass(xy, s, phi, hs, hp)
         return out / (r * r)
+
+    def _prior_mass(self, xy, s, phi, hs, hp):
+        """The prior mass the kernel (hs, hp) centred at each point holds, relative to the prior there: the share of the
+        kernel inside the admissible area, weighted by pi(y) / pi(x); 1 away from every limit (see the module doc)."""
+        if self.admissible is None:
+            return 1.0
+        zs, zp = _EDGE_Z
+        ys = s[:, None] + hs * zs[None, :]
+        yp = phi[:, None] + hp * zp[None, :]
+        rr = np.exp(ys)
+        ye = self.origin[0] + rr * np.sin(yp + self.b0)
+        yn = self.origin[1] + rr * np.cos(yp + self.b0)
+        inside = self.admissible(ye, yn).astype(float)
+        if self.log_pi is not None and inside.any():
+            pts = np.stack([ye.ravel(), yn.ravel()], 1)
+            with np.errstate(over="ignore", invalid="ignore"):
+                rel = np.exp(self.log_pi(pts).reshape(ye.shape) - self.log_pi(xy)[:, None])
+            inside = np.where(inside > 0, np.nan_to_num(rel, nan=0.0, posinf=0.0), 0.0)
+        # a point inside the admissible area holds at least the central nodes' share: never divide by zero
+        return np.maximum(inside.mean(axis=1), 1.0 / zs.size)
+
+
+def _edge_nodes():
+    """EDGE_NODES^2 standard-normal pairs on the stratified grid of quantiles (i + 1/2) / EDGE_NODES."""
+    from statistics import NormalDist
+    q = np.array([NormalDist().inv_cdf((i + 0.5) / EDGE_NODES) for i in range(EDGE_NODES)])
+    zs, zp = np.meshgrid(q, q, indexing="ij")
+    return zs.ravel(), zp.ravel()
+
+
+_EDGE_Z = _edge_nodes()
 
 
 def _kernel_sum_py(s, phi, ss, pp, hs, hp):
@@ -253,7 +290,7 @@ def origin_analysis(case, path_cases, results, seed=0):
         if not (w > 0).any():
             dens.append(None)
             continue
-        dens.append(_PathDensity(e, n, w, br, pc.path_items()[0].position, rng))
+        dens.append(_PathDensity(e, n, w, br, pc.path_items()[0].position, rng, admissible, log_pi))
         own_area[pc.path_id] = float(res.summary["shooter"]["region"]["area_m2"])
         usable.append(len(dens) - 1)
     out = {"meaning": "which paths came from one shooter position: Bayes factors of each grouping of the paths into "

@@ -23,6 +23,7 @@ from scipy import ndimage, signal
 from reconstruct.inverse.weights import effective_size, weighted_quantile
 
 MAX_CELLS = (900, 500)      # grid cells along log-range and bearing (the finest kernel gets >= 3 cells where possible)
+EDGE_SHARE_FLOOR = 1 / 64   # a kernel's share inside the admissible area is never taken below this (no blow-up in slivers)
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -134,20 +135,28 @@ def hpd_regions(e, n, w, branch, levels, origin, admissible=None, clip=None) -> 
     se = np.linspace(s_lo, s_hi, ns + 1)
     pe = np.linspace(p_lo, p_hi, nph + 1)
     ds, dp = se[1] - se[0], pe[1] - pe[0]
-    D = np.zeros((ns, nph))
-    for mb, hs, hp in kern:
-        H, _, _ = np.histogram2d(s[mb], phi[mb], bins=(se, pe), weights=w[mb])
-        D += ndimage.gaussian_filter(H, sigma=(hs / ds, hp / dp), mode="constant", truncate=4.0)
-    D /= ds * dp
     sc = 0.5 * (se[1:] + se[:-1])
     pc = 0.5 * (pe[1:] + pe[:-1])
     S, PH = np.meshgrid(sc, pc, indexing="ij")
     R = np.exp(S)
-    DA = D / (R * R)                                   # per plan area
     E = origin[0] + R * np.sin(b0 + PH)
     N = origin[1] + R * np.cos(b0 + PH)
-    if admissible is not None:
-        DA = np.where(admissible(E, N), DA, 0.0)
+    inside = None if admissible is None else np.asarray(admissible(E, N), bool)
+    D = np.zeros((ns, nph))
+    for mb, hs, hp in kern:
+        H, _, _ = np.histogram2d(s[mb], phi[mb], bins=(se, pe), weights=w[mb])
+        sig = (hs / ds, hp / dp)
+        Dk = ndimage.gaussian_filter(H, sigma=sig, mode="constant", truncate=4.0)
+        if inside is not None:
+            # cut and normalise: divided by the kernel's share inside the admissible area, the density does not sag to
+            # half at a limit (joint regions of shooters near the plan limits missed their truths: origins' doc)
+            share = ndimage.gaussian_filter(inside.astype(float), sigma=sig, mode="constant", truncate=4.0)
+            Dk = Dk / np.maximum(share, EDGE_SHARE_FLOOR)
+        D += Dk
+    D /= ds * dp
+    DA = D / (R * R)                                   # per plan area
+    if inside is not None:
+        DA = np.where(inside, DA, 0.0)
     # density at the solutions (bilinear on the cell centres)
     ci = (s - sc[0]) / ds
     cj = (phi - pc[0]) / dp
