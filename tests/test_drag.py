@@ -106,3 +106,21 @@ def test_other_standard_functions_load_with_source(name):
     curve = drag.standard(name)
     m = np.array(sorted(t))
     np.testing.assert_allclose(curve.cd(m), [t[x] for x in m], rtol=2e-6)
+
+
+def test_pchip_is_scipys_bit_for_bit():
+    """drag.pchip (written out: scipy.interpolate's import costs 0.36 s of a command) against
+    scipy.interpolate.PchipInterpolator, every standard table on the fine grid and random tables with flat runs,
+    sign changes and two points: identical to the last bit."""
+    from scipy.interpolate import PchipInterpolator
+    for name in drag.STANDARD_FUNCTIONS:
+        m, cd, _ = drag._read_table(name)
+        q = np.clip(drag._GRID, m[0], m[-1])
+        np.testing.assert_array_equal(drag.pchip(m, cd, q), PchipInterpolator(m, cd)(q))
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        n = int(rng.integers(2, 30))
+        x = np.cumsum(rng.uniform(0.01, 1.0, n))
+        y = [rng.uniform(0.1, 1.0, n), np.round(rng.uniform(0, 3, n)), np.sort(rng.uniform(0, 1, n))][_ % 3]
+        q = np.concatenate([np.linspace(x[0], x[-1], 500), x])
+        np.testing.assert_array_equal(drag.pchip(x, y, q), PchipInterpolator(x, y)(q))

@@ -98,13 +98,54 @@ def from_table(mach, cd, label: str = "Mach/Cd table", interpolation: str = "pch
         raise ValueError("Cd values must be finite and positive")
     inside = np.clip(_GRID, mach[0], mach[-1])
     if interpolation == "pchip":
-        from scipy.interpolate import PchipInterpolator  # deferred: scipy.interpolate costs 0.3-0.5 s to import
-        grid = PchipInterpolator(mach, cd)(inside)
+        grid = pchip(mach, cd, inside)
     elif interpolation == "linear":
         grid = np.interp(inside, mach, cd)
     else:
         raise ValueError(f"unknown interpolation {interpolation!r} (pchip | linear)")
     return DragCurve(grid, label, cd_alpha2, mach, cd)
+
+
+def pchip(x: np.ndarray, y: np.ndarray, xq: np.ndarray) -> np.ndarray:
+    """Monotone piecewise cubic Hermite interpolation (Fritsch-Carlson), at ``xq`` inside [x[0], x[-1]]: the
+    algorithm of scipy.interpolate.PchipInterpolator step for step (its derivatives, end conditions, polynomial
+    coefficients and order of evaluation), written out because importing scipy.interpolate costs 0.36 s of every
+    command that reads a drag table; tests/test_drag.py holds it to scipy's result bit for bit."""
+    x, y, xq = (np.asarray(a, float) for a in (x, y, xq))
+    h = np.diff(x)
+    m = np.diff(y) / h
+    if x.size == 2:
+        d = np.array([m[0], m[0]])
+    else:
+        sm = np.sign(m)
+        flat = (sm[1:] != sm[:-1]) | (m[1:] == 0) | (m[:-1] == 0)
+        w1, w2 = 2 * h[1:] + h[:-1], h[1:] + 2 * h[:-1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            whmean = (w1 / m[:-1] + w2 / m[1:]) / (w1 + w2)
+        d = np.zeros_like(y)
+        d[1:-1] = np.where(flat, 0.0, 1.0 / np.where(flat, 1.0, whmean))
+        d[0] = _pchip_end(h[0], h[1], m[0], m[1])
+        d[-1] = _pchip_end(h[-1], h[-2], m[-1], m[-2])
+    t = (d[:-1] + d[1:] - 2 * m) / h
+    c0, c1, c2, c3 = t / h, (m - d[:-1]) / h - t, d[:-1], y[:-1]
+    i = np.clip(np.searchsorted(x, xq, side="right") - 1, 0, x.size - 2)
+    s = xq - x[i]
+    z = s
+    out = c3[i] + c2[i] * z     # scipy's PPoly order: sum of c_k z_k, z the running power of s
+    z = z * s
+    out = out + c1[i] * z
+    z = z * s
+    return out + c0[i] * z
+
+
+def _pchip_end(h0, h1, m0, m1) -> float:
+    """PCHIP's end derivative: the three-point estimate, kept shape-preserving (scipy's _edge_case)."""
+    d = ((2 * h0 + h1) * m0 - h0 * m1) / (h0 + h1)
+    if np.sign(d) != np.sign(m0):
+        return 0.0
+    if np.sign(m0) != np.sign(m1) and abs(d) > 3 * abs(m0):
+        return 3 * m0
+    return d
 
 
 def constant(cd: float, cd_alpha2: float = 0.0) -> DragCurve:
