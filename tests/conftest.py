@@ -13,6 +13,17 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 
+# Textual's pilot waits for the app to go idle after every key in 20 ms slices (textual._wait): typing a path costs
+# 4 s of waiting for 0.5 s of work. 5 ms slices keep the same test of idleness (under 5 % CPU in a slice) at a quarter
+# of the wait; the TUI tests are a third of the suite's time.
+try:
+    import textual._wait as _textual_wait
+    _textual_wait.SLEEP_GRANULARITY = 1 / 200
+    _textual_wait.SLEEP_IDLE = _textual_wait.SLEEP_GRANULARITY / 20
+except ImportError:   # the TUI extra is not installed: its tests skip
+    pass
+
+
 def pytest_addoption(parser):
     parser.addoption("--run-slow", action="store_true", default=False, help="run the full (slow) sweeps")
 

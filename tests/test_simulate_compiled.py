@@ -75,19 +75,21 @@ def variant(qe_deg=None, h=None, **model):
 
 VARIANTS = {
     "case file (to max_range, every 100 m)": variant(),
-    "apex and level, no ground, every 50 m": variant(17.0, 0.0, step_range=50.0, max_range=None),
+    "apex and level, no ground, every 50 m": variant(17.0, 0.0, step_range=50.0, max_range=None, dt=0.01),
     "ground before max_range": variant(-0.5, 1.5),
     "ranges, one beyond the ground": variant(0.3, 1.5, step_range=None, ranges=(0.0, 250.0, 600.0, 5000.0),
                                              max_range=None),
     "zero output points": variant(0.0, 1.5, step_range=None, ranges=(5000.0,), max_range=None),
-    "every 0.25 s": variant(30.0, 0.0, step_range=None, step_time=0.25, max_range=None),
+    "every 0.25 s": variant(30.0, 0.0, step_range=None, step_time=0.25, max_range=None, dt=0.01),
     "every step": variant(5.0, 0.0, step_range=None, max_range=None),
-    # a 45 s flight of 22 700 steps: on the way down the rounding of the two summation orders walks past 1e-9 m
-    # (to 1.4e-9 m at 375 m height, 2e-11 relative), so its points are held to 5e-11 relative as well (RTOL below)
-    "near vertical (89.9 deg)": replace(variant(89.9, 0.0, step_range=None, step_time=1.0, max_range=None),
+    # a 45 s flight: on the way down the rounding of the two summation orders walks past 1e-9 m (at 2 ms steps to
+    # 1.4e-9 m at 375 m height, 2e-11 relative), so its points are held to 5e-11 relative as well (RTOL below). The
+    # two near-vertical flights take 10 ms steps: the comparison is step for step, and the numpy reference of 22 700
+    # steps cost 7 s of the suite
+    "near vertical (89.9 deg)": replace(variant(89.9, 0.0, step_range=None, step_time=1.0, max_range=None, dt=0.01),
                                         launch=replace(variant().launch, quadrant_elevation=np.radians(89.9),
                                                        muzzle_height=0.0, muzzle_velocity=400.0)),
-    "near vertical, every 10 m": variant(88.0, 0.0, step_range=10.0, max_range=None),
+    "near vertical, every 10 m": variant(88.0, 0.0, step_range=10.0, max_range=None, dt=0.01),
     "stopped at max_time": variant(10.0, 0.0, step_range=None, step_time=0.1, max_range=None, max_time=1.0),
     "15 ms step, depressed, no ground": variant(-1.0, 0.0, dt=0.015),
 }
