@@ -616,3 +616,20 @@ def test_an_atmosphere_profile_is_an_input_of_firing_table(work, no_work, capsys
     assert run("firing-table", "p.toml", "--csv", "sonde.csv") == 2
     assert "atmosphere profile" in capsys.readouterr().err
     assert sha(work / "sonde.csv") == h
+
+
+def test_json_output_is_the_same_document_with_flat_parts_on_one_line():
+    """report.dumps: json.dumps(indent=2)'s document (parsed, equal; NaN and inf as null), nested parts indented, a
+    list or object holding no list or object on one line (a trajectory point per line)."""
+    import json as _json
+    import math as _math
+
+    from reconstruct.output import report
+    doc = {"a": 1, "b": [1, 2.5, None], "c": {"d": [{"x": 1.0, "y": _math.nan}, {"x": 2.0, "y": _math.inf}],
+                                              "e": {}, "f": [], "g": "ü [x]"}, "h": [[1, 2], [3]]}
+    text = report.dumps(doc)
+    want = _json.loads(_json.dumps(report._clean(doc), indent=2))
+    assert _json.loads(text) == want and want["c"]["d"][0]["y"] is None
+    lines = text.splitlines()
+    assert lines[0] == "{" and '  "b": [1, 2.5, null],' in lines
+    assert '      {"x": 1.0, "y": null},' in lines and '    "e": {},' in lines and '    [1, 2],' in lines

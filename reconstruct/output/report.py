@@ -59,5 +59,23 @@ def _clean(obj):
 
 
 def dumps(obj) -> str:
-    return json.dumps(_clean(obj), indent=2, allow_nan=False)
+    """JSON indented two spaces per level as json.dumps(indent=2) writes it, except that a list or object holding no
+    list or object goes on one line: the same document, a trajectory point per line, and written by the C encoder
+    (indent=2 falls back to the pure-Python one: 0.48 s for a 6-DOF path of 19 000 points, now 0.1 s)."""
+    return _pretty(_clean(obj), "")
+
+
+def _pretty(v, pad: str) -> str:
+    if isinstance(v, dict):
+        if not any(isinstance(x, (dict, list)) for x in v.values()):
+            return json.dumps(v, allow_nan=False)
+        inner = pad + "  "
+        return "{\n" + ",\n".join(f"{inner}{json.dumps(k)}: {_pretty(x, inner)}" for k, x in v.items()) \
+            + "\n" + pad + "}"
+    if isinstance(v, list):
+        if not any(isinstance(x, (dict, list)) for x in v):
+            return json.dumps(v, allow_nan=False)
+        inner = pad + "  "
+        return "[\n" + ",\n".join(inner + _pretty(x, inner) for x in v) + "\n" + pad + "]"
+    return json.dumps(v, allow_nan=False)
 
