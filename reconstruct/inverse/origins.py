@@ -21,7 +21,8 @@ kernel per range branch (Scott's rule) -- per plan area, each divided by the pri
 (the share of the kernel inside the admissible area, weighted by the scene prior relative to its value at x). Without
 that correction a kernel estimate sags to half its value at the edge of the admissible area, and the product of two
 sagging densities to a quarter: the joint regions of shooters near the plan limits missed their truths (issue 12,
-benchmarks/calibration_scenes_results.md). With it the estimate is the exact prior times a smoothed likelihood. The integrals are Monte Carlo over the group's pooled
+benchmarks/calibration_scenes_results.md). With it the estimate is the exact prior times a smoothed likelihood; the
+regions' grid does the same (regions.hpd_regions). The integrals are Monte Carlo over the group's pooled
 points (a mixture of its paths' posteriors as the proposal), with their standard error. The joint region of a group is
 the HPD region (regions.hpd_regions) of the pooled points weighted by prod p_i / sum p_j, the importance weights of the
 joint posterior.
@@ -35,7 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from reconstruct.flight.solvers.point_mass_fast import start_thread_pool
-from reconstruct.inverse.regions import hpd_regions
+from reconstruct.inverse.regions import EDGE_SHARE_FLOOR, hpd_regions
 from reconstruct.inverse.weights import effective_size
 
 RESAMPLE = 2000            # points per path for the densities and the integrals
@@ -110,15 +111,16 @@ class _PathDensity:
         s, phi = np.log(r), self._phi(de, dn)
         out = np.zeros(xy.shape[0])
         start_thread_pool()
+        lp_x = self.log_pi(xy) if self.admissible is not None and self.log_pi is not None else None
         for b, (hs, hp) in self.kern.items():
             mb = self.branch == b
             out += _kernel_sum(s, phi, np.ascontiguousarray(self.s[mb]), np.ascontiguousarray(self.phi[mb]), hs, hp) \
-                / (2 * math.pi * hs * hp * RESAMPLE) / self._prior_mass(xy, s, phi, hs, hp)
+                / (2 * math.pi * hs * hp * RESAMPLE) / self._prior_mass(lp_x, s, phi, hs, hp)
         return out / (r * r)
 
-    def _prior_mass(self, xy, s, phi, hs, hp):
-        """The prior mass the kernel (hs, hp) centred at each point holds, relative to the prior there: the share of the
-        kernel inside the admissible area, weighted by pi(y) / pi(x); 1 away from every limit (see the module doc)."""
+    def _prior_mass(self, lp_x, s, phi, hs, hp):
+        """The prior mass the kernel (hs, hp) centred at each point holds, relative to the prior there (log ``lp_x``):
+        the share of the kernel inside the admissible area, weighted by pi(y) / pi(x); 1 away from every limit."""
         if self.admissible is None:
             return 1.0
         zs, zp = _EDGE_Z
@@ -128,13 +130,12 @@ class _PathDensity:
         ye = self.origin[0] + rr * np.sin(yp + self.b0)
         yn = self.origin[1] + rr * np.cos(yp + self.b0)
         inside = self.admissible(ye, yn).astype(float)
-        if self.log_pi is not None and inside.any():
+        if lp_x is not None and inside.any():
             pts = np.stack([ye.ravel(), yn.ravel()], 1)
             with np.errstate(over="ignore", invalid="ignore"):
-                rel = np.exp(self.log_pi(pts).reshape(ye.shape) - self.log_pi(xy)[:, None])
+                rel = np.exp(self.log_pi(pts).reshape(ye.shape) - lp_x[:, None])
             inside = np.where(inside > 0, np.nan_to_num(rel, nan=0.0, posinf=0.0), 0.0)
-        # a point inside the admissible area holds at least the central nodes' share: never divide by zero
-        return np.maximum(inside.mean(axis=1), 1.0 / zs.size)
+        return np.maximum(inside.mean(axis=1), EDGE_SHARE_FLOOR)
 
 
 def _edge_nodes():

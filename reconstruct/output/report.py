@@ -66,16 +66,11 @@ def dumps(obj) -> str:
 
 
 def _pretty(v, pad: str) -> str:
+    items = v.values() if isinstance(v, dict) else v if isinstance(v, list) else ()
+    if not any(isinstance(x, (dict, list)) for x in items):    # a scalar, or flat: one line
+        return json.dumps(v, allow_nan=False)
+    inner = pad + "  "
     if isinstance(v, dict):
-        if not any(isinstance(x, (dict, list)) for x in v.values()):
-            return json.dumps(v, allow_nan=False)
-        inner = pad + "  "
-        return "{\n" + ",\n".join(f"{inner}{json.dumps(k)}: {_pretty(x, inner)}" for k, x in v.items()) \
-            + "\n" + pad + "}"
-    if isinstance(v, list):
-        if not any(isinstance(x, (dict, list)) for x in v):
-            return json.dumps(v, allow_nan=False)
-        inner = pad + "  "
-        return "[\n" + ",\n".join(inner + _pretty(x, inner) for x in v) + "\n" + pad + "]"
-    return json.dumps(v, allow_nan=False)
-
+        body = ",\n".join(f"{inner}{json.dumps(k)}: {_pretty(x, inner)}" for k, x in v.items())
+        return "{\n" + body + "\n" + pad + "}"
+    return "[\n" + ",\n".join(inner + _pretty(x, inner) for x in v) + "\n" + pad + "]"
