@@ -137,10 +137,17 @@ def one_draw(job) -> dict:
         if set(g.effects) & (present | hidden):
             present |= set(g.effects)
     extra = [s for s in res.selected if s not in hidden]
-    absent = [s for s in extra if s not in present]
+    # an absent effect the report itself calls confounded with a present or the hidden one (the session fixes only
+    # what the two do together, and the report says so) is counted apart, not as a confident claim
+    covered = present | hidden
+    confounded_with = {n for c in res.confounded for n in c.effects if set(c.effects) & covered}
+    absent_confounded = [s for s in extra if s not in present and s in confounded_with]
+    absent = [s for s in extra if s not in present and s not in confounded_with]
     indist = [list(g.effects) for g in res.indistinguishable]
     out = {"effect": effect, "family": family, "seed": seed, "selected": list(res.selected), "remains": remains,
-           "extra": extra, "absent": absent, "confident_wrong": bool(absent) and not remains,
+           "extra": extra, "absent": absent, "absent_confounded": absent_confounded,
+           "confounded": [[*c.effects, c.correlation] for c in res.confounded],
+           "confident_wrong": bool(absent) and not remains,
            "t": t_diag, "t_gen": t_gen, "verdict": res.verdict, "indistinguishable": indist,
            "fits": {d.effect: {k: [float(v), float((d.standard_errors or {}).get(k) or math.nan)]
                                for k, v in d.parameters.items() if isinstance(v, (int, float))}
@@ -183,6 +190,7 @@ def summarize(recs: list[dict]) -> dict:
             "no_equivalent": all(r["within"] is None for r in ok if r["named"]) and any(r["named"] for r in ok),
             "extra_present": Counter(s for r in ok for s in r["extra"] if s not in r["absent"]),
             "extra_absent": Counter(s for r in ok for s in r["absent"]),
+            "extra_confounded": Counter(s for r in ok for s in r.get("absent_confounded", [])),
             "confident_wrong": sum(r["confident_wrong"] for r in ok),
             "remains": sum(r["remains"] for r in ok),
             "t": float(np.mean([r["t"] for r in recs])) if recs else math.nan,
@@ -285,12 +293,14 @@ def write(a, table, recs, wall, runs):
          "'+n indist.' = n more draws where the report calls it indistinguishable from a selected effect); "
          "for the null rows, nothing selected. *within 2 se* = |fitted − equivalent truth| ≤ 2 standard errors "
          "and se ≤ |truth|/2 (unit slips: the right factor; '–' = no equivalent size). *extra, present* = other effects selected that "
-         "are physically in the truth; *extra, absent* = effects selected that are not in it. *confident wrong* = "
+         "are physically in the truth; *extra, absent* = effects selected that are not in it; *absent, confounded* = "
+         "absent effects the report itself calls confounded with a present one (`confounded`: partial canonical "
+         "correlation ≥ 0.95, the session fixes only what the two do together), not counted as absent. *confident wrong* = "
          "an absent effect selected while no unexplained structure is reported. *remains* = `unexplained.remains`.",
          "",
          "| effect | truth family | draws | named | within 2 se | median \\|Δ\\|/se | extra, present | extra, absent "
-         "| confident wrong | remains | s / diagnosis | s / truth |",
-         "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+         "| absent, confounded | confident wrong | remains | s / diagnosis | s / truth |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for e, f in table:
         rs = recs[(e, f)]
         s = summarize(rs)
@@ -300,7 +310,8 @@ def write(a, table, recs, wall, runs):
                  + (f" ({s['errors']} errors)" if s["errors"] else ""))
         L.append(f"| {e} | {f} | {s['n']} | {named} | {within} | {np.median(zs):.2f} | "
                  if zs else f"| {e} | {f} | {s['n']} | {named} | {within} | – | ")
-        L[-1] += (f"{_counter_text(s['extra_present'])} | {_counter_text(s['extra_absent'])} | {s['confident_wrong']} | "
+        L[-1] += (f"{_counter_text(s['extra_present'])} | {_counter_text(s['extra_absent'])} | "
+                  f"{_counter_text(s['extra_confounded'])} | {s['confident_wrong']} | "
                   f"{s['remains']}/{s['n'] - s['errors']} | {s['t']:.1f} | {s['t_gen']:.1f} |")
         if e == "null":
             for kind in NULL_KINDS:
@@ -309,7 +320,7 @@ def write(a, table, recs, wall, runs):
                     ss = summarize(sub)
                     L.append(f"| null | null-{kind} | {ss['n']} | {ss['named']}/{ss['n'] - ss['errors']} | – | – | "
                              f"{_counter_text(ss['extra_present'])} | {_counter_text(ss['extra_absent'])} | "
-                             f"{ss['confident_wrong']} | {ss['remains']}/{ss['n'] - ss['errors']} | {ss['t']:.1f} | "
+                             f"{_counter_text(ss['extra_confounded'])} | {ss['confident_wrong']} | {ss['remains']}/{ss['n'] - ss['errors']} | {ss['t']:.1f} | "
                              f"{ss['t_gen']:.1f} |")
     L += ["", "## Draws that were not named, not within 2 se, or named a cause absent from the truth", ""]
     for e, f in table:

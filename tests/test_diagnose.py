@@ -130,6 +130,7 @@ def test_null_case_names_nothing():
 def test_two_effects_at_once():
     case, res = run_case("crosswind", 17, second="muzzle_velocity_offset", loso=True)
     assert set(res.selected) >= {"crosswind", "muzzle_velocity_offset"}, res.conclusion
+    assert res.confounded == [], res.confounded      # a crosswind and a muzzle velocity error: separable
     for n in ("crosswind", "muzzle_velocity_offset"):
         ok, msg = recovered(case, res, n)
         assert ok, msg
@@ -169,7 +170,7 @@ def test_diagnose_table_for_validate():
 
 # ---------------------------------------------------------------------------------------------- CLI
 DOCUMENTED_KEYS = ["session", "nominal", "candidates", "not_applicable", "selected", "selected_detail",
-                   "indistinguishable", "threshold_delta_bic", "extended", "candidates_tried", "placement", "numerics",
+                   "indistinguishable", "confounded", "threshold_delta_bic", "extended", "candidates_tried", "placement", "numerics",
                    "fit_quality", "outliers", "duplicates", "excluded_rows", "unreached_rows", "verdict", "conclusion",
                    "warnings", "gain", "unexplained", "selection_stability", "provenance"]
 

@@ -49,6 +49,9 @@ from reconstruct.inputs.observations import session_from_dict
 PENALTY = 1e3          # normalised residual given to an observation the model path never reaches
 DEFAULT_THRESHOLD = 10.0
 INDISTINGUISHABLE_DBIC = 2.0
+#: two selected effects whose fitted parameters have a partial canonical correlation at least this are reported
+#: confounded: 90 % of the later one's signal is the other's, each one's standard error >= 3.2x its own alone
+CONFOUNDED_CORRELATION = 0.95
 #: effect -> the simpler effects it contains as a special case (it must beat them by the threshold)
 NESTS = {"drag_mach_shape": ("drag_scale", "air_density")}
 
@@ -843,6 +846,17 @@ class Indistinguishable:
 
 
 @dataclass(kw_only=True)
+class Confounded:
+    """Two selected effects the session fixes only together: what they do jointly is measured, the share of each
+    is not (the partial canonical correlation of their parameters in the best model, the others held out)."""
+
+    effects: list
+    correlation: float
+    se_inflation: float      # 1 / sqrt(1 - correlation^2): each one's standard error against its own alone
+    separate_by: str
+
+
+@dataclass(kw_only=True)
 class StepCheck:
     """The numerics check: the nominal run against one at half the RK4 step."""
 
@@ -923,6 +937,7 @@ class Diagnosis:
     conclusion: str = ""
     warnings: list = field(default_factory=list)
     gain: dict = field(default_factory=dict)
+    confounded: list = field(default_factory=list)           # Confounded, pairs of selected effects
     unexplained: dict = field(default_factory=dict)           # unexplained.assess: structure left, flagged rows
     selection_stability: dict = field(default_factory=dict)   # stability.bootstrap_selection
     provenance: dict | None = None   # set by the command that ran it
@@ -941,6 +956,7 @@ class Diagnosis:
                "candidates": [c.to_json() for c in self.candidates], "not_applicable": dict(self.not_applicable),
                "selected": list(self.selected), "selected_detail": [d.to_json() for d in self.selected_detail],
                "indistinguishable": [_record(g) for g in self.indistinguishable],
+               "confounded": [_record(c) for c in self.confounded],
                "threshold_delta_bic": self.threshold_delta_bic, "extended": _record(self.extended),
                "candidates_tried": list(self.candidates_tried), "placement": self.placement,
                "numerics": _record(self.numerics), "fit_quality": _record(self.fit_quality),
@@ -1093,6 +1109,7 @@ def diagnose(session: Session, *, effects: list[str] | None = None, threshold: f
         fit_quality=judge_fit(final.chi2, prob.n, final.k), outliers=find_outliers(session, prob, P_ext),
         duplicates=duplicate_rows(session, obs), excluded_rows=list(_excluded or []), unreached_rows=unplaced_info,
         evaluator=ev, final=final, nominal_prediction=P0, extended_prediction=P_ext)
+    result.confounded = confounded_pairs(ev, prob, final, {n: f for n, f in selected})
     say("residual structure after the best model")
     result.unexplained = assess_unexplained(session, prob, final, P_ext, fit_spec,
                                             lambda cfg: ev.predict([cfg])[0])
@@ -1311,12 +1328,14 @@ def _loso(ev: Evaluator, final: Fit, raw_nom, iterations: int = 3, keep: np.ndar
     return blk
 
 
-def _separation(ev: Evaluator, prob: Problem, fits: dict, grp: list[str]) -> str:
+def _separation(ev: Evaluator, prob: Problem, fits: dict, grp: list[str], *, use_probe: bool = True) -> str:
+    """What measurement would separate the winner grp[0] from each other member: the catalogue's hint for a known
+    pair and (``use_probe``: two alternative fits) where outside the measured points their fitted models differ."""
     a = grp[0]
     parts = []
     for b in grp[1:]:
         hint = fx.separation_hint(a, b)
-        probe = _probe_difference(ev, fits[a], fits[b])
+        probe = _probe_difference(ev, fits[a], fits[b]) if use_probe else None
         if probe:
             parts.append(f"{a} / {b}: {probe}" + (f"; or {hint}" if hint else ""))
         elif hint:
@@ -1325,6 +1344,42 @@ def _separation(ev: Evaluator, prob: Problem, fits: dict, grp: list[str]) -> str
             parts.append(f"{a} / {b}: their fitted models agree wherever this session measured; a measurement "
                          f"where their signatures differ ({CATALOGUE[a].signature}; against: {CATALOGUE[b].signature})")
     return " | ".join(parts)
+
+
+def partial_canonical_correlation(J: np.ndarray, a: slice, b: slice) -> float:
+    """The largest canonical correlation between the column blocks a and b of J with every other column
+    projected out: 1 when some combination of b's columns is one of a's, 0 when the data separate them."""
+    rest = np.ones(J.shape[1], bool)
+    rest[a] = rest[b] = False
+    A, B = J[:, a], J[:, b]
+    if rest.any():
+        Q, _ = np.linalg.qr(J[:, rest])
+        A, B = A - Q @ (Q.T @ A), B - Q @ (Q.T @ B)
+    sa, sb = np.linalg.svd(A, full_matrices=False), np.linalg.svd(B, full_matrices=False)
+    # orthonormal bases of what is left of each block (directions with no signal left dropped)
+    qa = sa[0][:, sa[1] > 1e-12 * max(sa[1].max(initial=0.0), 1e-300)]
+    qb = sb[0][:, sb[1] > 1e-12 * max(sb[1].max(initial=0.0), 1e-300)]
+    if qa.shape[1] == 0 or qb.shape[1] == 0:
+        return 1.0      # one of them has nothing the others do not: it cannot be told from them at all
+    return float(min(1.0, np.linalg.svd(qa.T @ qb, compute_uv=False)[0]))
+
+
+def confounded_pairs(ev: Evaluator, prob: Problem, final: Fit, fits: dict) -> list[Confounded]:
+    """Pairs of selected effects whose parameters the best model's Jacobian cannot separate
+    (partial canonical correlation >= CONFOUNDED_CORRELATION); a discrete effect (a unit slip) has no column."""
+    if final.jac is None or len(final.spec.names) < 2:
+        return []
+    lay = final.spec.layout(ev.ctx)
+    out = []
+    for i, (a, oa, ka) in enumerate(lay):
+        for b, ob, kb in lay[i + 1:]:
+            rho = partial_canonical_correlation(final.jac, slice(oa, oa + ka), slice(ob, ob + kb))
+            if rho >= CONFOUNDED_CORRELATION:
+                sep = _separation(ev, prob, {a: final, b: final}, [a, b], use_probe=False)
+                out.append(Confounded(effects=[a, b], correlation=round(rho, 6),
+                                      se_inflation=round(1.0 / math.sqrt(max(1.0 - rho * rho, 1e-12)), 3),
+                                      separate_by=sep))
+    return out
 
 
 def _probe_difference(ev: Evaluator, fa: Fit, fb: Fit) -> str | None:
@@ -1413,6 +1468,12 @@ def _conclusion(res: Diagnosis) -> str:
         for g in res.indistinguishable:
             s += (f" These data cannot tell {' from '.join(g.effects)} apart (ΔBIC < {INDISTINGUISHABLE_DBIC:g}); "
                   f"to separate them: {g.separate_by}.")
+        for c in res.confounded:
+            a, b = c.effects
+            s += (f" {a} and {b} are confounded in these data (partial correlation {c.correlation:.3f} of their "
+                  f"fitted parameters, each standard error {c.se_inflation:.1f}× its own alone): the data fix what "
+                  f"the two do together, not the share of each, so neither is a finding by itself; to separate "
+                  f"them: {c.separate_by}.")
     un = res.unexplained
     if un and (un.get("remains") or un.get("flagged_rows")):
         s += (" The effects named are not a complete explanation. " if res.selected and verdict != "not_explained"

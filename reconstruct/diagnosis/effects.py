@@ -912,6 +912,11 @@ SEPARATE_BY = {
         "shots fired in the opposite direction, or an anemometer reading along the line of fire",
     frozenset({"air_density", "range_wind"}):
         "shots fired in the opposite direction, or an anemometer reading along the line of fire",
+    frozenset({"drag_mach_shape", "range_wind"}):
+        "shots fired in the opposite direction (a head wind becomes a tail wind, the drag curve stays), or an "
+        "anemometer reading along the line of fire",
+    frozenset({"drag_mach_shape", "muzzle_velocity_offset"}):
+        "a chronograph reading at the muzzle, or radar speeds close to the muzzle",
     frozenset({"crosswind", "spin_drift"}):
         "a shot fired in the opposite direction (the wind deflection reverses, spin drift does not), or a wind meter",
     frozenset({"crosswind", "azimuth_bias"}):

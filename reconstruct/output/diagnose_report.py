@@ -214,10 +214,15 @@ def markdown(diagnosis) -> str:
     if result["not_applicable"]:
         L.append("Not applicable here: " + "; ".join(f"{k} ({v})" for k, v in result["not_applicable"].items()) + ".")
         L.append("")
-    if result["indistinguishable"]:
+    conf = result.get("confounded") or []
+    if result["indistinguishable"] or conf:
         L += ["## What these data cannot tell apart", ""]
         for g in result["indistinguishable"]:
             L.append(f"- {', '.join(g['effects'])}: {g['separate_by']}")
+        for c in conf:
+            L.append(f"- {' and '.join(c['effects'])}, both selected, are confounded (partial correlation "
+                     f"{c['correlation']:.3f}; each standard error {c['se_inflation']:.1f}x its own alone): the "
+                     f"data fix what they do together, not the share of each. {c['separate_by']}")
         L.append("")
     g = result["gain"]
     L += ["## Gain of the extended model", "",
