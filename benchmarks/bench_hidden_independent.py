@@ -136,6 +136,17 @@ def one_draw(job) -> dict:
     for g in res.indistinguishable:
         if set(g.effects) & (present | hidden):
             present |= set(g.effects)
+    # a wind named in turbulent air (nulls, other-base) of the size of the layers' mean over the path (within 2 of
+    # its standard errors; independent_sessions.wind_equivalents) is a detection of real air, not a false alarm
+    turbulence = case["truth"].get("turbulence", {})
+    detected = []
+    for d in res.selected_detail:
+        if d.effect in turbulence and d.effect not in hidden:
+            (name, eq), = turbulence[d.effect].items()
+            fit, se = d.parameters.get(name), (d.standard_errors or {}).get(name)
+            if fit is not None and se and abs(fit - eq) <= 2.0 * se:
+                present.add(d.effect)
+                detected.append(d.effect)
     extra = [s for s in res.selected if s not in hidden]
     # an absent effect the report itself calls confounded with a present or the hidden one (the session fixes only
     # what the two do together, and the report says so) is counted apart, not as a confident claim
@@ -146,7 +157,8 @@ def one_draw(job) -> dict:
     indist = [list(g.effects) for g in res.indistinguishable]
     out = {"effect": effect, "family": family, "seed": seed, "selected": list(res.selected), "remains": remains,
            "extra": extra, "absent": absent, "absent_confounded": absent_confounded,
-           "confounded": [[*c.effects, c.correlation] for c in res.confounded],
+           "confounded": [[*c.effects, c.correlation] for c in res.confounded], "turbulence_detected": detected,
+           "turbulence": turbulence,
            "confident_wrong": bool(absent) and not remains,
            "t": t_diag, "t_gen": t_gen, "verdict": res.verdict, "indistinguishable": indist,
            "fits": {d.effect: {k: [float(v), float((d.standard_errors or {}).get(k) or math.nan)]
@@ -191,10 +203,18 @@ def summarize(recs: list[dict]) -> dict:
             "extra_present": Counter(s for r in ok for s in r["extra"] if s not in r["absent"]),
             "extra_absent": Counter(s for r in ok for s in r["absent"]),
             "extra_confounded": Counter(s for r in ok for s in r.get("absent_confounded", [])),
+            "turbulence": Counter(s for r in ok for s in r.get("turbulence_detected", [])),
             "confident_wrong": sum(r["confident_wrong"] for r in ok),
             "remains": sum(r["remains"] for r in ok),
             "t": float(np.mean([r["t"] for r in recs])) if recs else math.nan,
             "t_gen": float(np.mean([r["t_gen"] for r in recs])) if recs else math.nan}
+
+
+def _present_text(s: dict) -> str:
+    """The present extras, each with how many of them were the turbulence's mean wind."""
+    turb = s["turbulence"]
+    return ", ".join(f"{k} ×{v}" + (f" ({turb[k]} turb.)" if turb.get(k) else "")
+                     for k, v in s["extra_present"].most_common()) or "0"
 
 
 def _counter_text(c: Counter) -> str:
@@ -293,7 +313,8 @@ def write(a, table, recs, wall, runs):
          "'+n indist.' = n more draws where the report calls it indistinguishable from a selected effect); "
          "for the null rows, nothing selected. *within 2 se* = |fitted − equivalent truth| ≤ 2 standard errors "
          "and se ≤ |truth|/2 (unit slips: the right factor; '–' = no equivalent size). *extra, present* = other effects selected that "
-         "are physically in the truth; *extra, absent* = effects selected that are not in it; *absent, confounded* = "
+         "are physically in the truth (a wind named in the turbulent air of the nulls and other-base rows counts here when its "
+         "size is the layers' equivalent mean within 2 se, marked 'turb.'); *extra, absent* = effects selected that are not in it; *absent, confounded* = "
          "absent effects the report itself calls confounded with a present one (`confounded`: partial canonical "
          "correlation ≥ 0.95, the session fixes only what the two do together), not counted as absent. *confident wrong* = "
          "an absent effect selected while no unexplained structure is reported. *remains* = `unexplained.remains`.",
@@ -310,7 +331,7 @@ def write(a, table, recs, wall, runs):
                  + (f" ({s['errors']} errors)" if s["errors"] else ""))
         L.append(f"| {e} | {f} | {s['n']} | {named} | {within} | {np.median(zs):.2f} | "
                  if zs else f"| {e} | {f} | {s['n']} | {named} | {within} | – | ")
-        L[-1] += (f"{_counter_text(s['extra_present'])} | {_counter_text(s['extra_absent'])} | "
+        L[-1] += (f"{_present_text(s)} | {_counter_text(s['extra_absent'])} | "
                   f"{_counter_text(s['extra_confounded'])} | {s['confident_wrong']} | "
                   f"{s['remains']}/{s['n'] - s['errors']} | {s['t']:.1f} | {s['t_gen']:.1f} |")
         if e == "null":
@@ -319,7 +340,7 @@ def write(a, table, recs, wall, runs):
                 if sub:
                     ss = summarize(sub)
                     L.append(f"| null | null-{kind} | {ss['n']} | {ss['named']}/{ss['n'] - ss['errors']} | – | – | "
-                             f"{_counter_text(ss['extra_present'])} | {_counter_text(ss['extra_absent'])} | "
+                             f"{_present_text(ss)} | {_counter_text(ss['extra_absent'])} | "
                              f"{_counter_text(ss['extra_confounded'])} | {ss['confident_wrong']} | {ss['remains']}/{ss['n'] - ss['errors']} | {ss['t']:.1f} | "
                              f"{ss['t_gen']:.1f} |")
     L += ["", "## Draws that were not named, not within 2 se, or named a cause absent from the truth", ""]

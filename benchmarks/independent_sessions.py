@@ -47,7 +47,9 @@ truth of another model family:
 
 ``truth`` holds "effects", "values" (equivalent sizes in the catalogue's parameterisation), "family", "model" (a
 sentence) and "present" (catalogue effects that are physically in the truth besides the hidden one, which are not
-a false alarm when named).
+a false alarm when named); where the air is turbulent (nulls, other-base) also "turbulence": the equivalent constant
+wind of the layers on each axis (``wind_equivalents``), against which a named wind is judged: its mean over the path
+is real air, so a wind of that size named is a detection, one of another size a false alarm.
 """
 
 from __future__ import annotations
@@ -249,20 +251,43 @@ def _wind_case(effect, rng):
     return _finish(case, effect, "layered-wind", model, values)
 
 
+WIND_AXES = {"range_wind": ("tail", 0), "vertical_wind": ("vertical", 1), "crosswind": ("cross", 2)}
+
+
+def wind_equivalents(case, proj, drag, wind, wind_offset=None) -> dict:
+    """Per wind effect, the constant wind that gives the fitted model the truth's mean speed (range wind), height
+    (vertical) or lateral position (cross) at the last measured time: {effect: {param: m/s}}."""
+    times = np.array([max(float(r["t_s"]) for r in case["rows"] if "t_s" in r)])
+    o_true = _fly(case, proj, drag, wind=wind, wind_offset=wind_offset, times=times)
+    o_calm = _fly(case, proj, drag, times=times)
+    out = {}
+    for effect, (name, axis) in WIND_AXES.items():
+        o_unit = _fly(case, proj, drag, wind=ConstantWind(**{name: 1.0}), times=times)
+        obs = _speed if axis == 0 else (lambda st, a=axis: st[..., a])
+        out[effect] = {name: float((obs(o_true).mean() - obs(o_calm).mean()) / (obs(o_unit).mean() - obs(o_calm).mean()))}
+    return out
+
+
 # ------------------------------------------------------------------------------------------------ the other effects
 def _other_case(effect, rng):
     dm = float(rng.uniform(-0.02, 0.02))
     turb = _turbulence(rng)
+    state = {}
 
     def hook(tr, proj, _rng):
         tr.drag = _mach_shifted(tr.drag, dm)
+        state["proj"], state["drag"], state["wind"] = proj, tr.drag, None
         if isinstance(tr.wind, ConstantWind) and tr.wind.is_calm:
             tr.wind = turb
+            state["wind"] = turb
         return {}
     case = hidden_effect_case(effect, rng, _truth_hook=hook)
     values = dict(case["truth"]["values"][effect])
     model = f"catalogue hiding on a Cd shifted {dm:+.3f} in Mach, in calm turbulent air (+-0.3 m/s layers)"
-    return _finish(case, effect, "other-base", model, values, present=_DRAG_PRESENT)
+    case = _finish(case, effect, "other-base", model, values, present=_DRAG_PRESENT)
+    if state["wind"] is not None:
+        case["truth"]["turbulence"] = wind_equivalents(case, state["proj"], state["drag"], state["wind"])
+    return case
 
 
 # ------------------------------------------------------------------------------------------------ 6-DOF bullets
@@ -421,10 +446,14 @@ def null_case(kind: str, rng: np.random.Generator) -> dict:
     if kind not in ("range", "tracking"):
         raise ValueError(f"null kind {kind!r}: one of {NULL_KINDS}")
     turb = _turbulence(rng)
+    state = {}
 
     def hook(tr, proj, _rng):
         tr.wind = turb
+        state["proj"], state["drag"] = proj, tr.drag
         return {}
     case = hidden_effect_case(None, rng, scenario=kind, _truth_hook=hook)
-    return _finish(case, None, f"null-{kind}", f"{kind} scenario, stated drag, calm turbulent air (+-0.3 m/s layers)",
+    case = _finish(case, None, f"null-{kind}", f"{kind} scenario, stated drag, calm turbulent air (+-0.3 m/s layers)",
                    {})
+    case["truth"]["turbulence"] = wind_equivalents(case, state["proj"], state["drag"], turb)
+    return case

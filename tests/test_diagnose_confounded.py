@@ -1,6 +1,6 @@
-"""Two selected effects the session fixes only together are reported confounded (diagnose.confounded_pairs).
+"""What a session cannot tell apart, and the search that must still try every rival.
 
-The measure is the largest partial canonical correlation of the two effects' Jacobian blocks (every other
+Two selected effects the session fixes only together are reported confounded (diagnose.confounded_pairs). The measure is the largest partial canonical correlation of the two effects' Jacobian blocks (every other
 parameter projected out): closed forms first, then a session whose truth (another drag table's shape,
 benchmarks/independent_sessions.py) makes the search add a range wind beside the drag shape — a head wind and
 a Mach slope of the drag change the radar speeds almost alike — which the report must call confounded.
@@ -14,7 +14,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from reconstruct.diagnosis.diagnose import CONFOUNDED_CORRELATION, diagnose, partial_canonical_correlation
+from dataclasses import replace
+
+from reconstruct.diagnosis.diagnose import (CONFOUNDED_CORRELATION, DEFAULT_THRESHOLD, diagnose,
+                                            partial_canonical_correlation)
+from reconstruct.diagnosis.effects import _EVERY_SESSION, CATALOGUE
 from reconstruct.inputs.observations import session_from_dict
 from reconstruct.output.diagnose_report import markdown
 
@@ -71,3 +75,39 @@ def test_a_drag_shape_with_a_range_wind_beside_it_is_reported_confounded():
     doc = json.loads(json.dumps(res.to_json()))
     assert doc["confounded"][0]["effects"] == ["drag_mach_shape", "range_wind"]
     assert "are confounded" in markdown(res)
+
+
+def _layered_range_wind(k):
+    # a sheared, layered tail or head wind on a one-direction .308 radar range (the benchmark's draw k of its row)
+    seed = draw_seed("range_wind", "layered-wind", k)
+    case = independent_case("range_wind", np.random.default_rng(seed), family="layered-wind")
+    return case, diagnose(session_from_dict(case["session"], "layered", rows=case["rows"]), loso=False, bootstrap=0)
+
+
+def test_twins_do_not_crowd_a_rival_out_of_the_refinement():
+    # drag_scale, air_density (its exact twin) and drag_mach_shape rank first; the range wind must be refined too
+    _, res = _layered_range_wind(0)
+    first = {c.effect: c for c in res.candidates if c.round == 1}
+    for n in ("drag_scale", "air_density", "drag_mach_shape", "range_wind"):
+        assert first[n].refined, n
+    assert first["air_density"].chi2 == pytest.approx(first["drag_scale"].chi2, rel=1e-9)
+
+
+def test_a_rival_within_the_threshold_of_the_winner_is_reported():
+    # drag_scale wins by 8.7 over a constant range wind of the truth's size: "drag, not wind" is not very strong
+    case, res = _layered_range_wind(7)
+    assert res.selected == ["drag_scale"], res.conclusion
+    (g,) = res.indistinguishable
+    assert g.effects[0] == "drag_scale" and {"air_density", "range_wind"} <= set(g.effects)
+    assert 0 < g.delta_bic["range_wind"] < DEFAULT_THRESHOLD
+    assert "drag_mach_shape" not in g.effects            # the winner's superset is no rival
+    (wind,) = [c for c in res.candidates if c.round == 1 and c.effect == "range_wind"]
+    truth = case["truth"]["values"]["range_wind"]["tail"]
+    assert abs(wind.parameters["tail"] - truth) < 3 * wind.standard_errors["tail"]      # the wind has its size
+    assert "cannot tell" in res.conclusion and "range_wind" in res.conclusion
+
+
+@pytest.mark.parametrize("sign,lo,hi", [(1.0, 0.0, 0.2), (-1.0, -0.2, 0.0), (0.0, -0.2, 0.2)])
+def test_spin_drift_keeps_to_the_side_of_the_stated_twist(sign, lo, hi):
+    (p,) = CATALOGUE["spin_drift"].param_list(replace(_EVERY_SESSION, has_twist=bool(sign), twist_sign=sign))
+    assert (p.lo, p.hi) == (lo, hi)

@@ -98,14 +98,10 @@ def test_air_density_truth_changes_the_speed_of_sound_too():
 #: benchmarks/hidden_independent_results.md lists, found on the committed diagnosis (f496a0b); strict, so a fix shows
 CONFIDENT_WRONG = {
     ("lift_factor", "rocket6dof", 0): "proxy vs 6-DOF boost absorbed by vertical_wind -1.1 m/s + time_offset 4.7 ms",
-    ("lift_factor", "rocket6dof", 1): "vertical_wind -0.8 m/s named beside lift_factor, nothing unexplained",
     ("drag_factor_vs_elevation", "rocket6dof", 0): "vertical_wind -1.0 m/s + time_offset 4 ms beside K",
     ("drag_factor_vs_elevation", "rocket6dof", 1): "vertical_wind -1.0 m/s + drag_scale -20 % beside K (k0 +0.34)",
     ("drag_scale", "drag-table", 0): "a Mach-shifted Cd: drag_mach_shape + range_wind 14 m/s (no wind in the truth)",
-    ("drag_scale", "drag-table", 1): "drag_scale + range_wind 11.8 m/s (no wind in the truth)",
     ("air_density", "drag-table", 0): "drag_scale + drag_mach_shape (collinear: se 1.7) + range_wind 13.7 m/s",
-    ("air_density", "drag-table", 1): "drag_scale 2.5 % (truth 4.7 %) + range_wind -4.4 m/s",
-    ("crosswind", "layered-wind", 1): "a sheared crosswind named spin_drift (accel_over_g -0.068, a left-hand twist)",
     ("range_wind", "layered-wind", 0): "a layered headwind named drag_scale +2.2 %, not reported indistinguishable",
     ("vertical_wind", "layered-wind", 0): "a sheared vertical wind split into vertical_wind + launch_angle_bias 0.26 mrad",
 }
@@ -127,3 +123,14 @@ def test_independent_truth_is_named_or_unexplained_never_confidently_wrong(effec
     assert not rec["confident_wrong"], (rec["selected"], rec["absent"], rec["text"])
     if effect != "null":
         assert rec["named"] or rec["remains"], rec
+
+
+@pytest.mark.parametrize("kind", ["range", "tracking"])
+def test_turbulent_null_states_its_mean_wind(kind):
+    # the equivalent constant wind of layers drawn within +-0.3 m/s is a weighted mean of them: inside that bound,
+    # and not zero (the benchmark judges a wind named on a null against it)
+    case = null_case(kind, np.random.default_rng(11))
+    turb = case["truth"]["turbulence"]
+    assert set(turb) == {"range_wind", "vertical_wind", "crosswind"}
+    vals = [v for d in turb.values() for v in d.values()]
+    assert all(abs(v) <= 0.3 for v in vals) and max(abs(v) for v in vals) > 0.005, turb

@@ -151,7 +151,7 @@ def test_range_table_rows_are_the_1935_table():
 # ------------------------------------------------------------------------------------------------ diagnose
 DOCUMENTED = ("session", "verdict", "fit_quality", "placement", "numerics", "outliers", "duplicates", "excluded_rows",
               "unreached_rows", "candidates_tried", "warnings", "nominal", "candidates", "not_applicable", "selected",
-              "selected_detail", "indistinguishable", "conclusion", "gain", "provenance")
+              "selected_detail", "indistinguishable", "confounded", "conclusion", "gain", "provenance")
 
 
 def _diagnose_json(stem: str, *extra: str) -> dict:
@@ -164,7 +164,10 @@ def _check_documented(res: dict, stem: str) -> None:
     for key in DOCUMENTED:
         assert key in res, key
     assert res["verdict"] in ("explained", "no_discrepancy", "not_explained", "no_candidate")
-    assert res["nominal"]["n"] == int(np.isfinite(load_session(SESSIONS / f"{stem}.toml").observations.values[:, 4]).sum())
+    obs = load_session(SESSIONS / f"{stem}.toml").observations
+    assert res["nominal"]["n"] == int(obs.compared.sum())            # every compared value, none dropped
+    if stem.startswith("spark"):                                      # a spark range measures speeds only
+        assert res["nominal"]["n"] == int(np.isfinite(obs.values[:, 4]).sum())
     for c in res["selected_detail"]:
         assert set(c["parameters"]) == set(c["standard_errors"])
 

@@ -48,7 +48,6 @@ from reconstruct.inputs.observations import session_from_dict
 
 PENALTY = 1e3          # normalised residual given to an observation the model path never reaches
 DEFAULT_THRESHOLD = 10.0
-INDISTINGUISHABLE_DBIC = 2.0
 #: two selected effects whose fitted parameters have a partial canonical correlation at least this are reported
 #: confounded: 90 % of the later one's signal is the other's, each one's standard error >= 3.2x its own alone
 CONFOUNDED_CORRELATION = 0.95
@@ -667,8 +666,16 @@ def search_round(prob: Problem, current: Fit, remaining: list[str], cand_names: 
     cont = [n for n in order if not CATALOGUE[n].discrete]
     # refine the most promising continuous candidates, unless even their linearised fit is far from
     # significant (the linearisation is good for the small effects left after the first round)
-    to_refine = [n for n in cont[:refine_top]
-                 if (current.bic - scr[n][0].bic) > 0.3 * threshold]
+    # an exact twin of a chosen candidate (the same linearised fit: air_density beside drag_scale in one air) is
+    # refined too, but does not take one of the refine_top places: a different effect would never be refined
+    to_refine, seen = [], []
+    for n in cont:
+        f = scr[n][0]
+        if len(seen) == refine_top or current.bic - f.bic <= 0.3 * threshold:
+            break
+        to_refine.append(n)
+        if not any(k == f.k and abs(c - f.chi2) <= 1e-9 * max(1.0, abs(c)) for c, k in seen):
+            seen.append((f.chi2, f.k))
     for n in order:
         if CATALOGUE[n].discrete:
             fits[n] = scr[n][0]
@@ -1058,8 +1065,10 @@ def diagnose(session: Session, *, effects: list[str] | None = None, threshold: f
                 refined.remove(win)
                 refined.insert(0, win)
                 break
-        ties = [n for n in refined[1:] if fits[n].bic - fw.bic < INDISTINGUISHABLE_DBIC
-                and current.bic - fits[n].bic >= threshold]
+        # "the winner, not that one" is claimed on the evidence an effect needs to be claimed at all: a rival that
+        # explains the data within the threshold of the winner (and is not the winner's superset) is reported
+        ties = [n for n in refined[1:] if fits[n].bic - fw.bic < threshold
+                and current.bic - fits[n].bic >= threshold and win not in NESTS.get(n, ())]
         if ties:
             grp = [win] + ties
             indist.append(Indistinguishable(effects=grp, round=rnd + 1,
@@ -1466,7 +1475,7 @@ def _conclusion(res: Diagnosis) -> str:
         parts = [d.sentence for d in res.selected_detail]
         s = "The measured data show " + "; and ".join(parts) + "."
         for g in res.indistinguishable:
-            s += (f" These data cannot tell {' from '.join(g.effects)} apart (ΔBIC < {INDISTINGUISHABLE_DBIC:g}); "
+            s += (f" These data cannot tell {' from '.join(g.effects)} apart (ΔBIC < {res.threshold_delta_bic:g}); "
                   f"to separate them: {g.separate_by}.")
         for c in res.confounded:
             a, b = c.effects

@@ -540,6 +540,15 @@ class Coriolis(Effect):
 
 @dataclass(kw_only=True)
 class SpinDrift(Effect):
+    def param_list(self, ctx):
+        # a stated twist fixes the side (the yaw of repose lies toward it): drift the other way is not spin drift
+        (p,) = self.params
+        if ctx.twist_sign > 0:
+            return [replace(p, lo=0.0)]
+        if ctx.twist_sign < 0:
+            return [replace(p, hi=0.0)]
+        return [p]
+
     def apply(self, s, sel, v, ctx):
         s.spin_a[sel] += v[0]
 
