@@ -200,7 +200,8 @@ def summarize(recs: list[dict]) -> dict:
             "within": sum(bool(r["within"]) for r in comp) if comp or not ok else None,
             "n_within": len(comp) if any(r["effect"] != "null" for r in ok) else 0,
             "no_equivalent": all(r["within"] is None for r in ok if r["named"]) and any(r["named"] for r in ok),
-            "extra_present": Counter(s for r in ok for s in r["extra"] if s not in r["absent"]),
+            "extra_present": Counter(s for r in ok for s in r["extra"]
+                                     if s not in r["absent"] and s not in r.get("absent_confounded", [])),
             "extra_absent": Counter(s for r in ok for s in r["absent"]),
             "extra_confounded": Counter(s for r in ok for s in r.get("absent_confounded", [])),
             "turbulence": Counter(s for r in ok for s in r.get("turbulence_detected", [])),
@@ -305,8 +306,8 @@ def write(a, table, recs, wall, runs):
     L = ["# Diagnosis on independent truths: identification and false-alarm rates", "",
          "Runs: " + "; ".join(f"`nice python benchmarks/{r['command']}` ({r['diagnoses']} of {r.get('planned', '?')} "
                               f"diagnoses, {r['wall'] / 60:.1f} min)" for r in runs)
-         + f"; {sum(len(v) for v in recs.values())} diagnoses in {wall / 60:.1f} min wall, --jobs 1 "
-         f"({os.cpu_count()} cores shared with other jobs). Truths: benchmarks/independent_sessions.py (module "
+         + f"; {sum(len(v) for v in recs.values())} diagnoses in {wall / 60:.1f} min wall "
+         f"({os.cpu_count()} cores, shared with other jobs: the seconds below are not speed figures). Truths: benchmarks/independent_sessions.py (module "
          "docstring: what each family's truth model is and how its equivalent size is defined). Each draw diagnosed "
          "with `diagnose(session, loso=False, bootstrap=0)`.", "",
          "Columns: *named* = the effect selected (air_density: or indistinguishable from the selected drag_scale; "
