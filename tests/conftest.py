@@ -1,3 +1,4 @@
+import gc
 import os
 
 import pytest
@@ -22,6 +23,27 @@ try:
     _textual_wait.SLEEP_IDLE = _textual_wait.SLEEP_GRANULARITY / 20
 except ImportError:   # the TUI extra is not installed: its tests skip
     pass
+
+
+# Python's cyclic garbage collector: a full (generation 2) collection walks every tracked object, and after the test
+# modules are imported that is the whole of scipy, numba, pint, textual and the library: 0.2-0.4 s a collection on
+# this machine. A Textual app builds a hundred thousand objects that live as long as the app, so a TUI test sets off
+# one or two full collections, and in test_tui_first_hour.py they were a quarter of the time (16 of 66 s). Freezing
+# what is alive after collection, and again after each test (gc.freeze: moved to a generation the collector does
+# not walk; freed as usual when their reference count drops), leaves the collector only the objects of the test
+# that runs. The objects are the same and garbage is still collected: each test's garbage at its teardown at the
+# latest (the gc.collect() just before each freeze, so no garbage is frozen).
+def pytest_collection_finish(session):
+    if os.environ.get('NOFREEZE'): return  # TEMP
+    gc.collect()
+    gc.freeze()
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_runtest_teardown(item, nextitem):
+    if os.environ.get('NOFREEZE'): return  # TEMP
+    gc.collect()
+    gc.freeze()
 
 
 def pytest_addoption(parser):
