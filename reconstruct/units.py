@@ -4,8 +4,9 @@ Files and command lines give "2800 ft/s", "168 gr", "0.308 in", "12 MOA", "15 de
 A bare number where a unit is needed is an error, because a silent unit guess is the
 classic source of a wrong forensic answer.
 
-pint loads, and its registry is built, only when a unit is first read (``registry()``): a command that reads no
-unit never pays for it. The registry keeps pint's parsed definitions in pint's disk cache (``cache_folder=":auto:"``,
+pint loads, and its registry is built, only when a unit outside the few the cases write is first read
+(``registry()``; the common ones are converted by ``_PINT_EXACT``, bit for bit as pint does): a command that reads
+no other unit never pays for it. The registry keeps pint's parsed definitions in pint's disk cache (``cache_folder=":auto:"``,
 the user's cache folder), which makes building it about five times cheaper after the first run; the conversions
 are pint's own either way (tests/test_startup.py holds the cached registry to a plain one, unit for unit).
 """
@@ -89,17 +90,43 @@ KINDS: dict[str, tuple[str, str, str]] = {
 }
 
 
-def _parse(text: str):
-    ureg = registry()
+# The units the cases and bullets_db write, per kind: (factor, offset) to SI, so that a value in one of them is read
+# without loading pint (0.13 s import + 0.05 s registry of every start). Each is pint's own conversion to the last
+# bit — value * factor + offset is what pint computes for these (tests/test_startup.py holds every entry to pint
+# over thousands of values); any other unit, and every error, goes through pint.
+_PINT_EXACT: dict[str, dict[str, tuple[float, float]]] = {
+    "length": {"m": (1.0, 0.0), "mm": (0.001, 0.0), "cm": (0.01, 0.0), "km": (1000.0, 0.0), "in": (0.0254, 0.0),
+               "ft": (0.30479999999999996, 0.0), "yd": (0.9144, 0.0)},
+    "velocity": {"m/s": (1.0, 0.0), "ft/s": (0.30479999999999996, 0.0), "fps": (0.30479999999999996, 0.0)},
+    "mass": {"kg": (1.0, 0.0), "g": (0.001, 0.0), "gr": (6.479891000000001e-05, 0.0), "lb": (0.4535923700000001, 0.0)},
+    "angle": {"deg": (0.017453292519943295, 0.0), "rad": (1.0, 0.0), "mrad": (0.001, 0.0),
+              "MOA": (0.00029088820866572163, 0.0)},
+    "time": {"s": (1.0, 0.0), "ms": (0.001, 0.0)},
+    "temperature": {"K": (1.0, 0.0), "degC": (1.0, 273.15), "degF": (5.0 / 9.0, 255.37222222222223)},
+    "pressure": {"Pa": (1.0, 0.0), "hPa": (100.0, 0.0), "kPa": (1000.0, 0.0), "mbar": (100.0, 0.0),
+                 "inHg": (3386.3886403409997, 0.0)},
+    "inertia": {"kg*m**2": (1.0, 0.0)},
+    "force": {"N": (1.0, 0.0)},
+    "angular_velocity": {"rad/s": (1.0, 0.0)},
+    "density": {"kg/m**3": (1.0, 0.0)},
+    "acceleration": {"m/s**2": (1.0, 0.0)},
+}
+
+
+def _split(text: str) -> tuple[float, str]:
+    """(number, unit text in pint's spelling; "" for none) of '2800 ft/s'; ValueError when no number leads."""
     text = text.strip().replace("°", " deg ").replace("%", " percent")
     m = _NUM_UNIT.match(text)
     if not m:
         raise ValueError(text)
-    number, unit = float(m.group(1)), m.group(2).strip()
-    unit = unit.replace("^", "**")
+    return float(m.group(1)), m.group(2).strip().replace("^", "**")
+
+
+def _parse(text: str):
+    number, unit = _split(text)
     if not unit:
         return number, None
-    return number, ureg.Unit(unit) if unit else None
+    return number, registry().Unit(unit)
 
 
 def to_si(value, kind: str, *, field: str, source: str | None = None, allow_bare: bool = False) -> float:
@@ -120,6 +147,13 @@ def to_si(value, kind: str, *, field: str, source: str | None = None, allow_bare
         return number
     if not isinstance(value, str):
         raise InputError(source, field, human, value)
+    try:
+        number, unit_text = _split(value)
+    except ValueError:
+        raise InputError(source, field, human, value) from None
+    exact = _PINT_EXACT.get(kind, {}).get(unit_text)
+    if exact is not None and math.isfinite(number):
+        return number * exact[0] + exact[1]
     try:
         number, unit = _parse(value)
     except Exception:

@@ -16,6 +16,7 @@ import sys
 import textwrap
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -236,13 +237,40 @@ def test_to_si_is_unchanged_through_the_program_s_registry():
             assert units.to_si(text, kind, field="f") == _convert(plain, text, kind), text
 
 
+def test_the_units_read_without_pint_convert_exactly_as_pint_does():
+    from reconstruct import units
+    plain = units.build_registry(None)
+    rng = np.random.default_rng(7)
+    xs = np.concatenate([rng.uniform(-1e4, 1e4, 1500), rng.uniform(0, 10, 1500), np.arange(-300.0, 3000.0, 0.75),
+                         [0.0, 1.0, 273.15, 59.0, 2600.0, 0.308, 168.0]])
+    for kind, table in units._PINT_EXACT.items():
+        target = "radian" if kind == "angle" else units.KINDS[kind][1]
+        for unit in table:
+            for x in map(float, xs):
+                text = f"{x!r} {unit}"
+                assert units.to_si(text, kind, field="f") == float(plain.Quantity(float(x), unit).to(target).magnitude), text
+    # the spelling with ^ is the same unit; a wrong kind or a bad number still goes to pint and its errors
+    assert units.to_si("0.15 kg*m^2", "inertia", field="f") == 0.15
+    for text, kind in (("3 m", "mass"), ("1e999 m", "length"), ("deg", "angle")):
+        with pytest.raises(units.InputError):
+            units.to_si(text, kind, field="f")
+
+
+def test_simulate_of_the_example_shot_loads_no_pint():
+    rc, heavy, stdout = _loaded_by(["simulate", SHOT, "--json"])
+    assert rc == 0 and "summary" in json.loads(stdout)
+    assert "pint" not in heavy, "every unit of cases/shot_308_175gr.toml and its bullet is in units._PINT_EXACT"
+
+
 def test_pint_loads_on_first_unit_without_dask_and_dask_still_imports():
     code = textwrap.dedent("""
         import sys
         from reconstruct import units
         assert "pint" not in sys.modules
         assert units.bare(0.243, field="bc") == 0.243 and "pint" not in sys.modules   # no unit, no pint
-        v = units.to_si("2600 ft/s", "velocity", field="mv")
+        assert units.to_si("2600 ft/s", "velocity", field="mv") == 2600 * 0.30479999999999996
+        assert "pint" not in sys.modules                    # a unit of _PINT_EXACT: read without pint
+        v = units.to_si("1773 mph", "velocity", field="mv")
         assert "pint" in sys.modules and "dask" not in sys.modules, sorted(m for m in sys.modules if "dask" in m)
         import dask   # hidden only while pint loaded
         print(repr(v), dask.__name__)
@@ -252,7 +280,7 @@ def test_pint_loads_on_first_unit_without_dask_and_dask_still_imports():
         pytest.skip("dask is not installed")
     assert p.returncode == 0, p.stderr
     value, name = p.stdout.split()
-    assert abs(float(value) - 2600 * 0.3048) < 1e-9 and name == "dask"
+    assert abs(float(value) - 1773 * 0.44704) < 1e-9 and name == "dask"
 
 
 # ---- the console script's exit --------------------------------------------------------------------------------------
