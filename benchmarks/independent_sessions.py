@@ -418,7 +418,8 @@ def _rocket_case(effect, rng):
     case = {"session": doc, "rows": rows, "truth": {"scenario": "rocket6dof"}}
     # the proxy is not the 6-DOF (thrust along the path, one Cd for boost and coast, its own boost lift): its three
     # factors exist to absorb that difference (seed 000), so each is physically present in every rocket truth
-    return _finish(case, effect, "rocket6dof", model, values, present=ROCKET_FAMILY)
+    # and the 6-DOF's body lags its path in the boost, which the proxy's boost_attitude_lag models (rocket_proxy_lag.py)
+    return _finish(case, effect, "rocket6dof", model, values, present=ROCKET_FAMILY + ("boost_attitude_lag",))
 
 
 # ------------------------------------------------------------------------------------------------ entry points

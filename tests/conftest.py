@@ -32,18 +32,29 @@ except ImportError:   # the TUI extra is not installed: its tests skip
 # what is alive after collection, and again after each test (gc.freeze: moved to a generation the collector does
 # not walk; freed as usual when their reference count drops), leaves the collector only the objects of the test
 # that runs. The objects are the same and garbage is still collected: each test's garbage at its teardown at the
-# latest (the gc.collect() just before each freeze, so no garbage is frozen).
-def pytest_collection_finish(session):
-    if os.environ.get('NOFREEZE'): return  # TEMP
+# latest (the gc.collect() just before each freeze). A cycle that was alive at a freeze and dies later (Textual's
+# render caches) waits for the next full walk: one after every 200 000 newly frozen objects (a few TUI tests).
+_FULL_WALK_EVERY = 200_000
+_frozen_after_full_walk = [0]
+
+
+def _full_walk_and_freeze():
+    gc.unfreeze()
     gc.collect()
     gc.freeze()
+    _frozen_after_full_walk[0] = gc.get_freeze_count()
+
+
+def pytest_collection_finish(session):
+    _full_walk_and_freeze()
 
 
 @pytest.hookimpl(trylast=True)
 def pytest_runtest_teardown(item, nextitem):
-    if os.environ.get('NOFREEZE'): return  # TEMP
     gc.collect()
     gc.freeze()
+    if gc.get_freeze_count() > _frozen_after_full_walk[0] + _FULL_WALK_EVERY:
+        _full_walk_and_freeze()
 
 
 def pytest_addoption(parser):

@@ -101,7 +101,7 @@ CHECKED_ELSEWHERE = {"air_density": "test_indistinguishable_effects_are_reported
 
 def test_the_hidden_effect_suite_covers_the_whole_catalogue():
     assert set(SEEDS) == set(CATALOGUE) == set(BULLET_EFFECTS) | set(ROCKET_EFFECTS)
-    assert ROCKET_EFFECTS == ["thrust_factor", "lift_factor", "drag_factor_vs_elevation"]
+    assert ROCKET_EFFECTS == ["thrust_factor", "lift_factor", "drag_factor_vs_elevation", "boost_attitude_lag"]
     for effect, test in CHECKED_ELSEWHERE.items():
         assert f'assert_named_and_recovered(case, res, "{effect}")' in inspect.getsource(globals()[test])
 

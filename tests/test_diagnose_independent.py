@@ -73,7 +73,7 @@ def test_rocket_6dof_truth_has_its_thrust_phase_and_the_drawn_thrust():
     # a thrust factor F_b changes the burn-out speed in its own sense (1 % of thrust is about 7 m/s here)
     assert math.copysign(1.0, bo(case) - bo(null)) == math.copysign(1.0, f)
     assert abs(bo(case) - bo(null)) > 300.0 * abs(f)
-    assert set(case["truth"]["present"]) == {"lift_factor", "drag_factor_vs_elevation"}
+    assert set(case["truth"]["present"]) == {"lift_factor", "drag_factor_vs_elevation", "boost_attitude_lag"}
 
 
 def test_layered_wind_equivalent_has_the_sign_and_about_the_size_of_the_mean():

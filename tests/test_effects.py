@@ -15,7 +15,7 @@ from reconstruct.physics.wind import ConstantWind
 DESIGN_NAMES = ["drag_scale", "drag_mach_shape", "muzzle_velocity_offset", "air_density", "range_wind", "crosswind",
                 "vertical_wind", "coriolis", "spin_drift", "launch_angle_bias", "azimuth_bias", "time_offset",
                 "angle_unit_slip", "length_unit_slip", "velocity_unit_slip", "mass_unit_slip", "thrust_factor",
-                "lift_factor", "drag_factor_vs_elevation"]
+                "lift_factor", "drag_factor_vs_elevation", "boost_attitude_lag"]
 
 
 def test_every_design_name_is_in_the_catalogue_with_signature_and_bounds():
@@ -29,11 +29,14 @@ def test_every_design_name_is_in_the_catalogue_with_signature_and_bounds():
             continue
         for p in e.all_params():
             # the nominal model (every parameter 0) lies strictly inside the bounds, so the screening starts
-            # there, and a finite-difference step is small against the span
-            assert p.lo < 0.0 < p.hi, (n, p)
+            # there (a length that cannot be negative: at its lower bound), and a finite-difference step is small
+            # against the span
+            assert (p.lo == 0.0 if n in ONE_SIDED else p.lo < 0.0) and 0.0 < p.hi, (n, p)
             assert 0 < p.step <= (p.hi - p.lo) / 100, (n, p)
 
 
+#: effects whose parameter is a length that cannot be negative: the nominal (0) is its lower bound, draws positive
+ONE_SIDED = {"boost_attitude_lag"}
 #: the parameter each effect's hidden-effect magnitudes are drawn for (spin drift: the truth's lift factor)
 MAGNITUDE_PARAM = {"drag_mach_shape": "slope_per_mach", "drag_factor_vs_elevation": "k0", "spin_drift": None}
 
@@ -49,8 +52,8 @@ def test_hidden_effect_magnitudes_can_be_fitted_within_the_bounds():
         if name is None:
             continue
         (p,) = [q for q in e.all_params() if q.name == name]
-        # a drawn value of either sign, with room for its standard error, is inside the fit's bounds
-        assert p.lo < -1.2 * hi and 1.2 * hi < p.hi, (n, p, e.magnitudes)
+        # a drawn value of either sign (one-sided: positive), with room for its standard error, is inside the bounds
+        assert (p.lo == 0.0 if n in ONE_SIDED else p.lo < -1.2 * hi) and 1.2 * hi < p.hi, (n, p, e.magnitudes)
 
 
 def _setup(n=1, **kw):
@@ -162,7 +165,7 @@ FILE_VALUES = {
     "crosswind": {"cross": 3.0}, "vertical_wind": {"vertical": 1.5}, "coriolis": {"latitude": 0.8},
     "spin_drift": {"accel_over_g": 0.01}, "launch_angle_bias": {"dqe": 1e-3}, "azimuth_bias": {"daz": -1e-3},
     "time_offset": {"dt": 0.01}, "thrust_factor": {"fraction": 0.05}, "lift_factor": {"fraction": 30.0},
-    "drag_factor_vs_elevation": {"k0": 0.05, "k1_per_rad": 0.1},
+    "drag_factor_vs_elevation": {"k0": 0.05, "k1_per_rad": 0.1}, "boost_attitude_lag": {"length": 30.0},
 }
 OBSERVATION_SIDE = ("t_shift", "x_scale", "v_scale")
 

@@ -53,7 +53,7 @@ def models(ses, configs, wind=None, atmosphere=None):
     rng = np.random.default_rng(5)
     k = 40
     idx = np.repeat(np.arange(st.n), k)
-    y0 = st.initial_state()[idx]
+    y0 = st.initial_state(body_axis=ses.motor is not None)[idx]
     y = y0.copy()
     y[:, 0] = rng.uniform(0, 1500, idx.size)
     y[:, 1] = rng.uniform(-20, 3000 if ses.motor is not None else 60, idx.size)
@@ -111,7 +111,7 @@ def test_spin_drift_with_every_other_effect_and_its_muzzle_velocity():
     if CATALOGUE["mass_unit_slip"].ok(ctx)[0]:
         configs.append({"spin_drift": A, "mass_unit_slip": np.array([1.0])})
     m, arrays, t, y, idx = models(ses, configs)
-    d = assert_same_derivative(m, arrays, t, y, idx).reshape(len(configs), -1, 6)
+    d = assert_same_derivative(m, arrays, t, y, idx).reshape(len(configs), -1, y.shape[1])
     assert np.abs(d[1, :, 5] - d[0, :, 5]).max() > 1e-6      # V0 enters the law
 
 
@@ -120,12 +120,12 @@ def test_rocket_factors_boost_and_coast():
     assert ses.motor is not None and ses.motor.boost_lift_coefficient
     ctx = dg.Evaluator(ses).ctx
     names = [n for n, e in CATALOGUE.items() if e.group == "rocket" and e.ok(ctx)[0]]
-    assert set(names) == {"thrust_factor", "lift_factor", "drag_factor_vs_elevation"}
+    assert set(names) == {"thrust_factor", "lift_factor", "drag_factor_vs_elevation", "boost_attitude_lag"}
     configs = [{}] + [{n: _value(CATALOGUE[n], ctx)} for n in names] + [
         {"thrust_factor": np.array([0.05]), "lift_factor": np.array([30.0]), "crosswind": np.array([4.0]),
          "drag_mach_shape": np.array([0.05, 0.2])}]
     m, arrays, t, y, idx = models(ses, configs)
-    d = assert_same_derivative(m, arrays, t, y, idx).reshape(len(configs), -1, 6)
+    d = assert_same_derivative(m, arrays, t, y, idx).reshape(len(configs), -1, y.shape[1])
     boost = (t < ses.motor.burn_time - 1e-7).reshape(len(configs), -1)[0]
     for c, n in enumerate(names, start=1):
         where = ~boost if n == "drag_factor_vs_elevation" else boost   # K after burn-out, F_b and F_l in the boost

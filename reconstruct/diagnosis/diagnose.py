@@ -204,7 +204,7 @@ class Evaluator:
         has_yd = np.isfinite(need_yd)
         need_asc = self._need_asc[sh]
         floor = self._floor
-        y0 = st.initial_state()
+        y0 = st.initial_state(body_axis=s.motor is not None)
         arrays = model.compiled() if COMPILED else "COMPILED is off"
         if not isinstance(arrays, str):   # the compiled engine: the same integration and reading of the rows
             from reconstruct.flight.solvers import extended_point_mass_fast as xf
@@ -244,7 +244,7 @@ class Evaluator:
             sol.ys = np.concatenate([b.ys, sol.ys[1:]])
         self.n_runs += 1
         # where each trajectory of this batch stopped (t, state, event index: 0 done, 1 blowup, 2 floor, -1 time)
-        self.last_stop = (sol.t.copy(), sol.y.copy(), sol.terminal_event.copy())
+        self.last_stop = (sol.t.copy(), sol.y[:, :6].copy(), sol.terminal_event.copy())
         return self._interpolate(sol, model, st, obs, len(configs))
 
     def _interpolate(self, sol, model, st, obs, C) -> np.ndarray:

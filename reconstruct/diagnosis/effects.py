@@ -38,6 +38,7 @@ from reconstruct.inputs.observations import constant_wind_plus
 from reconstruct.physics import aero
 from reconstruct.physics.drag import GRID_STEP, DragCurve
 from reconstruct.physics.environment import earth_rotation_shot_frame
+from reconstruct.physics.motor import BODY_LAG_MIN_M
 from reconstruct.units import FT, GRAIN, YARD
 
 SPIN_DECAY_S = 30.0   # e-folding time of the spin in the spin-drift law (small arms: 20-40 s)
@@ -86,6 +87,7 @@ class Setup:
     thrust_f: np.ndarray
     lift_f: np.ndarray
     drag_k: np.ndarray        # rocket: after burn-out; others: whole flight
+    lag_length: np.ndarray    # rocket proxy: the distance (m) over which its body (thrust) axis follows the path; 0 none
     t_shift: np.ndarray       # clock offset of the observations (s): t_obs = t + t_shift
     x_scale: np.ndarray       # observed x values x f = true x
     v_scale: np.ndarray       # observed speeds x f = true speed
@@ -105,7 +107,8 @@ class Setup:
                    az_bias=zeros.copy(), azimuth=np.asarray(azimuth, float), drag=ones.copy(), density=ones.copy(),
                    mach_c1=zeros.copy(), mach_ref=mach_ref, inv_mass=ones.copy(), wind_off=np.zeros((n, 3)),
                    lat=np.full(n, np.nan) if lat is None else np.asarray(lat, float), spin_a=zeros.copy(),
-                   thrust_f=ones.copy(), lift_f=ones.copy(), drag_k=ones.copy(), t_shift=zeros.copy(),
+                   thrust_f=ones.copy(), lift_f=ones.copy(), drag_k=ones.copy(), lag_length=zeros.copy(),
+                   t_shift=zeros.copy(),
                    x_scale=ones.copy(), v_scale=ones.copy())
 
     @classmethod
@@ -119,12 +122,16 @@ class Setup:
                            lat=np.full(n, np.nan if session.launch.latitude is None else session.launch.latitude),
                            mach_ref=mach_ref, shot=shot, config=np.repeat(np.arange(n_configs), S))
 
-    def initial_state(self) -> np.ndarray:
-        y0 = np.zeros((self.n, 6))
+    def initial_state(self, body_axis: bool = False) -> np.ndarray:
+        """(n, 6) x, y, z, vx, vy, vz at the muzzle; ``body_axis``: (n, 9), the rocket proxy's body axis after them
+        (along the launch velocity)."""
+        y0 = np.zeros((self.n, 9 if body_axis else 6))
         c = np.cos(self.qe)
         y0[:, 3] = self.mv * c * np.cos(self.az_bias)
         y0[:, 4] = self.mv * np.sin(self.qe)
         y0[:, 5] = self.mv * c * np.sin(self.az_bias)
+        if body_axis:
+            y0[:, 6:9] = y0[:, 3:6]
         return y0
 
     def omega(self) -> np.ndarray:
@@ -140,7 +147,8 @@ class ExtendedPointMass:
     The point mass is the one derivative, :class:`reconstruct.flight.solvers.point_mass.PointMass` (``self.core``),
     given the Setup's arrays as its per-trajectory parameters; this class adds only what it cannot hold: the rocket
     proxy's burning mass, thrust and boost lift, and the spin-drift lift. State (n, 6): x, y, z, vx, vy, vz in the
-    shot frame. ``rhs(t, y, idx)``.
+    shot frame; a rocket's (n, 9) adds the body axis its thrust follows under boost_attitude_lag
+    (Setup.initial_state(body_axis=True)). ``rhs(t, y, idx)``.
     """
 
     def __init__(self, projectile, atmosphere, wind, gravity: float, setup: Setup, motor=None):
@@ -192,6 +200,8 @@ class ExtendedPointMass:
             cd = cd * np.where(t >= self.motor.burn_time - 1e-7, s.drag_k[idx], 1.0) * s.drag[idx] * s.density[idx]
             k = rho * self.area * cd * speed / (2.0 * mass)
         d = core.derivative(y, idx, k, u)
+        if y.shape[1] > 6:
+            d[:, 6:] = 0.0   # the body axis moves only in the boost, with a lag
         if self.spinning:   # lift of the yaw of repose: a = A g cos(phi) (V0 / V) r(M) / r(M0) exp(-t / tau)
             vv = np.sqrt(y[:, 3] ** 2 + y[:, 4] ** 2 + y[:, 5] ** 2)
             cosphi = np.sqrt(y[:, 3] ** 2 + y[:, 5] ** 2) / vv
@@ -204,7 +214,22 @@ class ExtendedPointMass:
             if np.any(boost):
                 e = u / np.maximum(speed, 1e-9)[:, None]
                 thrust = np.where(boost, self.motor.constant_thrust * s.thrust_f[idx], 0.0) / mass
-                d[:, 3:6] += thrust[:, None] * e
+                along = e
+                lag = s.lag_length[idx]
+                if y.shape[1] > 6 and np.any(lag > 0):
+                    # thrust along the body axis, which relaxes toward the air-relative velocity over lag m (below
+                    # BODY_LAG_MIN_M the axis is flown with that length, its departure from the path scaled)
+                    bn = np.maximum(np.linalg.norm(y[:, 6:9], axis=1), 1e-12)
+                    b = y[:, 6:9] / bn[:, None]
+                    dot = np.sum(e * b, axis=1)
+                    rate = bn * speed / np.maximum(lag, BODY_LAG_MIN_M)   # the axis state is not a unit vector
+                    on = boost & (lag > 0)
+                    d[:, 6:9] = np.where(on[:, None], rate[:, None] * (e - dot[:, None] * b), 0.0)
+                    w = np.minimum(lag / BODY_LAG_MIN_M, 1.0)
+                    t_dir = e + w[:, None] * (b - e)
+                    t_dir /= np.maximum(np.linalg.norm(t_dir, axis=1), 1e-12)[:, None]
+                    along = np.where((lag > 0)[:, None], t_dir, e)
+                d[:, 3:6] += thrust[:, None] * along
                 if self.motor.boost_lift_coefficient:
                     nrm = -e[:, 1:2] * e
                     nrm[:, 1] += 1.0
@@ -637,6 +662,26 @@ class LiftFactor(RocketFactor):
         return {"fraction": f}
 
 
+@dataclass(kw_only=True)
+class BoostAttitudeLag(RocketFactor):
+    """The proxy pushes along its path; a real rocket pushes along its body, which leaves the launcher where the
+    launcher pointed and turns toward the path as its stability allows. Off a slow rail, in the first tenths of a
+    second while gravity bends the path fastest, the lagging thrust holds the path up (benchmarks/
+    rocket_proxy_lag.py: a body relaxing over 40 m matches the 6-DOF rocket's burn-out at 25-45 deg)."""
+
+    def apply(self, s, sel, v, ctx):
+        s.lag_length[sel] += v[0]
+
+    def sentence(self, v, e, ctx):
+        return (f"the rocket's body, and its thrust, lag its path in the boost: the body axis follows the path over "
+                f"{_pm(v[0], _err(e), ' m', '.1f')} (the proxy's thrust is along the path)")
+
+    def hide(self, truth, rng):
+        length = float(rng.uniform(*self.magnitudes))
+        truth.lag_length = length
+        return {"length": length}
+
+
 _K_NAMES = ("k0", "k1_per_rad", "k2_per_rad2")
 _K_UNITS = ("", "1/rad", "1/rad^2")
 
@@ -908,6 +953,11 @@ _register(DragFactorVsElevation(
     name="drag_factor_vs_elevation", title="drag factor K against elevation", group="rocket", scenario="rocket",
     signature="range residuals after burn-out that change with the launch elevation (seed 000's K_i)",
     magnitudes=(0.04, 0.12)))   # |k0|
+_register(BoostAttitudeLag(
+    name="boost_attitude_lag", title="boost attitude lag", group="rocket", scenario="rocket",
+    signature="the path droops less in the boost than with thrust along it: burn-out higher and steeper by an angle "
+              "that falls as cos(QE), one lag length for every elevation",
+    params=(_p("length", "m", 0.0, 300.0, 1.0),), magnitudes=(20.0, 60.0)))
 
 
 #: pairs that one bullet on one day cannot separate, with the measurement that would.

@@ -87,6 +87,7 @@ class RocketTruth:
     thrust_f: float = 1.0
     lift_f: float = 1.0
     drag_k_poly: tuple | None = None     # (k0, k1): K = 1 + k0 + k1 (theta - mean theta)
+    lag_length: float = 0.0              # m over which the body (thrust) axis follows the path; 0: along the path
 
 
 def _hide(hidden, truth, rng, rocket: bool) -> dict:
@@ -276,11 +277,12 @@ def _rocket_case(effect, rng, second=None) -> dict:
     st.lift_f = np.full(S, tr.lift_f)
     if tr.drag_k_poly:
         st.drag_k = 1 + tr.drag_k_poly[0] + tr.drag_k_poly[1] * (qe - center)
+    st.lag_length = np.full(S, tr.lag_length)
     st.thrust_f = st.thrust_f * (1 + rng.normal(0, 0.003, S))
     st.mv = 26.7 + rng.normal(0, 0.3, S)
     wind = _layered_cross(0.0, rng, length=4000.0, tail=0.0)
     model = ExtendedPointMass(proj, StandardAtmosphere(0.0), wind, G0, st, motor)
-    y0 = st.initial_state()
+    y0 = st.initial_state(body_axis=tr.lag_length > 0)
     sol = integrate(model, 0.0, y0, 200.0, method="dopri5", rtol=1e-10, atol=1e-9, max_step=0.05, record=True,
                     events=[Event("ground", lambda t, y, i: y[:, 1], terminal=True, direction=-1)])
     rows = measure_rocket_rows(sol.sample, sol.t, sol.events["ground"].y[:, 0], S, rng)

@@ -30,6 +30,13 @@ from reconstruct.errors import InputError
 from reconstruct.units import to_si
 
 
+#: diagnose's rocket proxy can push along a body axis that relaxes toward its path over a lag length L (the
+#: boost_attitude_lag effect). The axis turns at speed / L per second, which a 10 ms RK4 step cannot follow for L
+#: under about v dt / 2.8 (2.5 m at 700 m/s): below this length the axis is flown with this one and its departure
+#: from the path scaled by L / BODY_LAG_MIN_M, so the effect goes smoothly to none at L = 0.
+BODY_LAG_MIN_M = 5.0
+
+
 @dataclass(frozen=True)
 class Motor:
     """A thrust-time curve, piecewise linear through (times, thrust); zero outside [0, burn_time].

@@ -3,7 +3,8 @@
 The physics is :class:`reconstruct.diagnosis.effects.ExtendedPointMass` (drag on the air-relative velocity with a
 per-trajectory drag scale and Mach tilt, gravity, the session's wind plus a per-trajectory offset, Coriolis with a
 per-trajectory Earth rotation, the yaw-of-repose spin-drift lift, and the point-mass rocket proxy's burning mass,
-thrust, boost lift and after-burn-out drag factor), written as numba functions on plain arrays. The numerics are the
+thrust, boost lift, after-burn-out drag factor and the body axis its thrust follows when it lags the path: states 7-9,
+NY in all), written as numba functions on plain arrays. The numerics are the
 diagnosis's own run of reconstruct.flight.integrate: fixed-step RK4 (for a rocket, a boost phase that ends exactly at
 burn-out and then the coast), the terminal events ``done`` / ``blowup`` / ``floor`` located by Illinois on the step's
 cubic Hermite, and every observation row read on the recorded steps as ``diagnose.Evaluator._interpolate`` reads
@@ -26,6 +27,7 @@ import numpy as np
 
 from reconstruct.flight.solvers.point_mass import CD_TILT_FLOOR, MACH_IF_INFINITE
 from reconstruct.physics.drag import GRID_MAX, GRID_STEP
+from reconstruct.physics.motor import BODY_LAG_MIN_M
 
 try:  # numba is optional: a speed path, never the only path
     import numba as _nb
@@ -33,8 +35,10 @@ except Exception:  # pragma: no cover
     _nb = None
 
 # per-trajectory parameter columns of ``par`` (n, N_PAR)
-DS, C1, WOX, WOY, WOZ, OMX, OMY, OMZ, SPIN, MV, THRUST_F, LIFT_F, DRAG, DENSITY, DRAG_K, R0 = range(16)
-N_PAR = 16
+DS, C1, WOX, WOY, WOZ, OMX, OMY, OMZ, SPIN, MV, THRUST_F, LIFT_F, DRAG, DENSITY, DRAG_K, R0, LAG = range(17)
+N_PAR = 17
+#: the state: x, y, z, vx, vy, vz, then the rocket proxy's body (thrust) axis, unnormalised (unused without a lag)
+NY = 9
 # the physics scalars ``phys``
 G, K0, AREA, M0, MACH_REF, A0, MDOT, BURN, THRUST, CL, SPIN_DECAY, R_INV_STEP, R_N, R_TAB = range(14)
 # the switches ``flags``: any row rotating, any row spinning, a motor, the wind's kind
@@ -62,7 +66,7 @@ def _jit(**kw):
 # updates of the arrays (atomic) inside the caller's loop; measured 150 ns per derivative against 15 ns without.
 @_jit(inline="always")
 def _deriv(t, y, i, par, phys, flags, atm_tab, atm_sc, cd_grid, w_starts, w_vecs, out):
-    """dy/dt (6,) of trajectory ``i`` at (t, y) into ``out``: ExtendedPointMass.__call__, term by term."""
+    """dy/dt (NY,) of trajectory ``i`` at (t, y) into ``out``: ExtendedPointMass.__call__, term by term."""
     if w_starts is None:   # a constant wind (a compiled variant of its own: the layers' loop costs 10x here)
         wx, wy, wz = w_vecs[0, 0], w_vecs[0, 1], w_vecs[0, 2]
     elif flags[WIND_KIND] == WIND_PROFILE:   # np.interp in height, the end values held
@@ -129,6 +133,9 @@ def _deriv(t, y, i, par, phys, flags, atm_tab, atm_sc, cd_grid, w_starts, w_vecs
         k = phys[K0] * rho * cd * speed
         k = k * par[i, DS]
     vx, vy, vz = y[3], y[4], y[5]
+    out[6] = 0.0
+    out[7] = 0.0
+    out[8] = 0.0
     out[0] = vx
     out[1] = vy
     out[2] = vz
@@ -169,9 +176,23 @@ def _deriv(t, y, i, par, phys, flags, atm_tab, atm_sc, cd_grid, w_starts, w_vecs
         s = max(speed, 1e-9)
         ex, ey, ez = ux / s, uy / s, uz / s
         thrust = phys[THRUST] * par[i, THRUST_F] / mass
-        out[3] += thrust * ex
-        out[4] += thrust * ey
-        out[5] += thrust * ez
+        tx, ty, tz = ex, ey, ez
+        lag = par[i, LAG]
+        if lag > 0.0:   # thrust along the body axis, which relaxes toward the air-relative velocity over lag m
+            bn = max(np.sqrt(y[6] ** 2 + y[7] ** 2 + y[8] ** 2), 1e-12)
+            bx, by, bz = y[6] / bn, y[7] / bn, y[8] / bn
+            dot = ex * bx + ey * by + ez * bz
+            rate = bn * speed / max(lag, BODY_LAG_MIN_M)   # the axis state is not a unit vector
+            out[6] = rate * (ex - dot * bx)
+            out[7] = rate * (ey - dot * by)
+            out[8] = rate * (ez - dot * bz)
+            w = min(lag / BODY_LAG_MIN_M, 1.0)   # below BODY_LAG_MIN_M: scaled (physics/motor.py)
+            tx, ty, tz = ex + w * (bx - ex), ey + w * (by - ey), ez + w * (bz - ez)
+            tn = max(np.sqrt(tx * tx + ty * ty + tz * tz), 1e-12)
+            tx, ty, tz = tx / tn, ty / tn, tz / tn
+        out[3] += thrust * tx
+        out[4] += thrust * ty
+        out[5] += thrust * tz
         if phys[CL] != 0.0:
             nx, ny, nz = -ey * ex, -ey * ey, -ey * ez
             ny += 1.0
@@ -226,7 +247,7 @@ def _hermite_into(y0, f0, y1, f1, h, th, out):
     h10 = th ** 3 - 2 * th ** 2 + th
     h01 = -2 * th ** 3 + 3 * th ** 2
     h11 = th ** 3 - th ** 2
-    for c in range(6):
+    for c in range(NY):
         out[c] = h00 * y0[c] + h10 * h * f0[c] + h01 * y1[c] + h11 * h * f1[c]
 
 
@@ -277,11 +298,11 @@ def _phase(i, t, y, t_end, dt, events, ev, floor, n, ts, ys, par, phys, flags, a
     """RK4 from (t, y) to ``t_end`` (steps of ``dt``, the last one shortened onto it), every step recorded in ts/ys
     from row ``n`` on (row n - 1 holds the start); with ``events``, stopped at the first terminal event. As
     integrate(..., method="rk4", record=True) advances one trajectory. Returns (rows written, t, event or -1)."""
-    K = np.empty((4, 6))
-    kk = np.empty(6)
-    tmp = np.empty(6)
-    yn = np.empty(6)
-    f1 = np.empty(6)
+    K = np.empty((4, NY))
+    kk = np.empty(NY)
+    tmp = np.empty(NY)
+    yn = np.empty(NY)
+    f1 = np.empty(NY)
     gp = np.empty(3)
     if events:
         for e in range(3):
@@ -295,17 +316,17 @@ def _phase(i, t, y, t_end, dt, events, ev, floor, n, ts, ys, par, phys, flags, a
         for stage in range(4):   # one call site of the inlined derivative (smaller code: compile, cache load)
             if stage == 0:
                 ts_ = t
-                for c in range(6):
+                for c in range(NY):
                     tmp[c] = y[c]
             else:
                 w = h / 2 if stage < 3 else h
                 ts_ = t + w
-                for c in range(6):
+                for c in range(NY):
                     tmp[c] = y[c] + w * K[stage - 1, c]
             _deriv(ts_, tmp, i, par, phys, flags, atm_tab, atm_sc, cd_grid, w_starts, w_vecs, kk)
-            for c in range(6):
+            for c in range(NY):
                 K[stage, c] = kk[c]
-        for c in range(6):
+        for c in range(NY):
             yn[c] = y[c] + h / 6 * (K[0, c] + 2 * K[1, c] + 2 * K[2, c] + K[3, c])
         tn = t + h
         stop = np.inf
@@ -326,17 +347,17 @@ def _phase(i, t, y, t_end, dt, events, ev, floor, n, ts, ys, par, phys, flags, a
         if stop < np.inf:
             _hermite_into(y, K[0], yn, f1, h, stop, tmp)
             t = t + stop * h
-            for c in range(6):
+            for c in range(NY):
                 y[c] = tmp[c]
             alive = False
         else:
             t = tn
-            for c in range(6):
+            for c in range(NY):
                 y[c] = yn[c]
         if t >= t_end - 1e-15:
             alive = False
         ts[n] = t
-        for c in range(6):
+        for c in range(NY):
             ys[n, c] = y[c]
         n += 1
     return n, t, stop_event
@@ -353,9 +374,9 @@ def _read_rows(i, n, ts, ys, rows, kind, value, out, par, phys, flags, atm_tab, 
                t_shift, x_scale, v_scale):
     """Every observation row of trajectory ``i`` on its ``n`` recorded steps: Evaluator._interpolate for one path
     (t, x / x_scale, y, z, |v| / v_scale into out[r]; NaN where the path does not reach the row)."""
-    f0 = np.empty(6)
-    f1 = np.empty(6)
-    st = np.empty(6)
+    f0 = np.empty(NY)
+    f1 = np.empty(NY)
+    st = np.empty(NY)
     for q in range(rows.shape[0]):
         r = rows[q]
         kd = kind[r]
@@ -423,11 +444,19 @@ def _observe_py(y0, dt, t_end, boost_end, dt_boost, ev, floor, shot, config, row
     """Every trajectory of the batch: fly it (boost then coast for a rocket, boost_end > 0), then read its rows."""
     N = y0.shape[0]
     ts = np.empty(n_max)
-    ys = np.empty((n_max, 6))
-    y = np.empty(6)
+    ys = np.empty((n_max, NY))
+    y = np.empty(NY)
     for i in range(N):
         for c in range(6):
             y[c] = y0[i, c]
+        # the body axis leaves the launcher along the launch velocity (y0's own, when it has one)
+        if y0.shape[1] >= NY:
+            for c in range(6, NY):
+                y[c] = y0[i, c]
+        else:
+            for c in range(6, NY):
+                y[c] = y0[i, c - 3]
+        for c in range(NY):
             ys[0, c] = y[c]
         ts[0] = 0.0
         n = 1
@@ -521,7 +550,7 @@ def arrays_of(model, ratio_table, spin_decay: float) -> ExtendedArrays | str:
     if core.earth_rotation is not None:
         par[:, OMX:OMZ + 1] = core.earth_rotation
     for col, arr in ((SPIN, s.spin_a), (MV, s.mv), (THRUST_F, s.thrust_f), (LIFT_F, s.lift_f), (DRAG, s.drag),
-                     (DENSITY, s.density), (DRAG_K, s.drag_k)):
+                     (DENSITY, s.density), (DRAG_K, s.drag_k), (LAG, s.lag_length)):
         par[:, col] = arr
     xp, fp = (np.asarray(a, float) for a in ratio_table)
     phys = np.zeros(R_TAB + 2 * xp.size)
@@ -552,12 +581,16 @@ def arrays_of(model, ratio_table, spin_decay: float) -> ExtendedArrays | str:
 
 
 def derivative(arrays: ExtendedArrays, t, y, idx) -> np.ndarray:
-    """The compiled dy/dt (n, 6) at times ``t`` (n,) or one, states ``y`` (n, 6) of the trajectories ``idx``."""
-    y = np.ascontiguousarray(y, float)
+    """The compiled dy/dt at times ``t`` (n,) or one, states ``y`` of the trajectories ``idx``: (n, 6) as the point
+    mass, or (n, NY) with the rocket proxy's body axis (a 6-column state's axis is its velocity)."""
+    y = np.asarray(y, float)
+    full = np.empty((y.shape[0], NY))
+    full[:, :6] = y[:, :6]
+    full[:, 6:] = y[:, 6:NY] if y.shape[1] >= NY else y[:, 3:6]
     t = np.ascontiguousarray(np.broadcast_to(np.asarray(t, float), (y.shape[0],)))
-    out = np.empty_like(y)
-    _derivatives(t, y, np.ascontiguousarray(idx, np.int64), *arrays.args(), out)
-    return out
+    out = np.empty_like(full)
+    _derivatives(t, full, np.ascontiguousarray(idx, np.int64), *arrays.args(), out)
+    return out[:, :y.shape[1]]
 
 
 @dataclass
