@@ -97,8 +97,9 @@ def test_air_density_truth_changes_the_speed_of_sound_too():
 #: reports nothing unexplained (or neither names the effect nor reports structure): the failures
 #: benchmarks/hidden_independent_results.md lists, found on the committed diagnosis (f496a0b); strict, so a fix shows
 CONFIDENT_WRONG = {
-    ("lift_factor", "rocket6dof", 0): "proxy vs 6-DOF boost absorbed by vertical_wind -1.1 m/s + time_offset 4.7 ms",
-    ("drag_factor_vs_elevation", "rocket6dof", 0): "vertical_wind -1.0 m/s + time_offset 4 ms beside K",
+    ("lift_factor", "rocket6dof", 0): "the 6-DOF's F_l taken up by boost_attitude_lag (present); lift_factor not named",
+    ("lift_factor", "rocket6dof", 1): "the 6-DOF's F_l taken up by boost_attitude_lag (present); lift_factor not named",
+    ("drag_factor_vs_elevation", "rocket6dof", 0): "time_offset 4 ms beside K and boost_attitude_lag",
     ("drag_factor_vs_elevation", "rocket6dof", 1): "vertical_wind -1.0 m/s + drag_scale -20 % beside K (k0 +0.34)",
     ("drag_scale", "drag-table", 0): "a Mach-shifted Cd: drag_mach_shape + range_wind 14 m/s (no wind in the truth)",
     ("air_density", "drag-table", 0): "drag_scale + drag_mach_shape (collinear: se 1.7) + range_wind 13.7 m/s",
