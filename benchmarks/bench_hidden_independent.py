@@ -86,6 +86,8 @@ def compare(case, res, effect) -> tuple[bool | None, float | None, str]:
         return ok, None, f"factor {p['factor']:.5g} vs {truth['factor']:.5g}"
     if effect == "lift_factor":
         return None, None, f"F_l(proxy) - 1 = {p['fraction']:.3g}; 6-DOF F_l {truth['_F_l']:.3g} (no equivalent)"
+    if effect == "boost_attitude_lag":
+        return None, None, f"L = {p['length']:.3g} ± {se.get('length', math.nan):.2g} m (no equivalent: {truth['_physical']})"
     if effect == "spin_drift":
         a, sa = p["accel_over_g"], se.get("accel_over_g")
         s = abs(sa / a * d.drift_m) if sa and a else float("nan")

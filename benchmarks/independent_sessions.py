@@ -16,7 +16,8 @@ truth of another model family:
   (M80). Equivalent size: the 6-DOF's mean lateral departure from the point mass with the same CD0 and the same
   launch, at the last tracked time (``truth["values"]["spin_drift"]["drift_m"]``), compared with the fitted law's
   drift there.
-- ``rocket6dof`` (thrust_factor, lift_factor, drag_factor_vs_elevation): the 122 mm rocket of bullets_db
+- ``rocket6dof`` (thrust_factor, lift_factor, drag_factor_vs_elevation; boost_attitude_lag: the 6-DOF with its
+  factors 1, whose body lags its path as in every rocket truth, named only): the 122 mm rocket of bullets_db
   (``rocket-122mm-cargo``: motor, power-on/-off axial force, normal force, centre of pressure, damping, mass and
   inertia burning down) on the rocket 6-DOF (``run_rocket_batch``), its fitting factors F_b, F_l, K as the hidden
   effect; the session states what a user would give the point-mass rocket proxy for that rocket (its power-off
@@ -78,7 +79,9 @@ SHAPE_TABLES = ("G1", "G2", "GS", "RA4")
 DRAG_FAMILY = ("drag_scale", "drag_mach_shape", "air_density")
 WIND_FAMILY = ("crosswind", "range_wind", "vertical_wind")
 ROCKET_FAMILY = ("thrust_factor", "lift_factor", "drag_factor_vs_elevation")
-OTHER_FAMILY = tuple(e for e in CATALOGUE if e not in DRAG_FAMILY + WIND_FAMILY + ROCKET_FAMILY + ("spin_drift",))
+#: the rocket 6-DOF's body lags its path in every flight: the row of boost_attitude_lag is the 6-DOF itself
+ROCKET_ROWS = ROCKET_FAMILY + ("boost_attitude_lag",)
+OTHER_FAMILY = tuple(e for e in CATALOGUE if e not in DRAG_FAMILY + WIND_FAMILY + ROCKET_ROWS + ("spin_drift",))
 NULL_KINDS = ("range", "tracking", "rocket6dof")
 _DRAG_PRESENT = ("drag_scale", "drag_mach_shape", "air_density")
 
@@ -87,7 +90,7 @@ def families(effect: str) -> list[str]:
     """The independent-truth families that hide ``effect`` (spin drift: both 6-DOF coefficient sets)."""
     if effect == "spin_drift":
         return list(SIXDOF_SETS)
-    if effect in ROCKET_FAMILY:
+    if effect in ROCKET_ROWS:
         return ["rocket6dof"]
     if effect in DRAG_FAMILY:
         return ["drag-table"]
@@ -386,6 +389,8 @@ def _rocket_case(effect, rng):
         K = 1 + k0 + k1 * (qe - center)
         values = {"k0": k0, "k1_per_rad": k1}
         model += f", coast drag factor K = 1 {k0:+.3f} {k1:+.3f} (theta - {center:.3f})"
+    elif effect == "boost_attitude_lag":
+        values = {"_physical": "the 6-DOF body's own lag (benchmarks/rocket_proxy_lag.py: about 40 m)"}
     elif effect is not None:
         raise ValueError(effect)
     Fb = Fb * (1 + rng.normal(0, 0.003, S))
@@ -419,7 +424,7 @@ def _rocket_case(effect, rng):
     # the proxy is not the 6-DOF (thrust along the path, one Cd for boost and coast, its own boost lift): its three
     # factors exist to absorb that difference (seed 000), so each is physically present in every rocket truth
     # and the 6-DOF's body lags its path in the boost, which the proxy's boost_attitude_lag models (rocket_proxy_lag.py)
-    return _finish(case, effect, "rocket6dof", model, values, present=ROCKET_FAMILY + ("boost_attitude_lag",))
+    return _finish(case, effect, "rocket6dof", model, values, present=ROCKET_ROWS)
 
 
 # ------------------------------------------------------------------------------------------------ entry points
