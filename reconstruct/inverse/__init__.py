@@ -575,7 +575,17 @@ def _find_roots(case, S_, table, rows_all=None, chunk=20000, max_roots=2, progre
             np.concatenate(res["t"]), np.concatenate(res["enu"]))
 
 
-def _root_jacobian(case, S_, table, sub, lr_sub):
+def _root_jacobian(case, S_, table, sub, lr_sub, chunk=20000):
+    """_root_jacobian_block over blocks of ``chunk`` roots (each row's value is its own: the same numbers; the
+    table's temporaries of a block, not of every root at once: 400 000 samples' solve peaked 270 MB higher here)."""
+    if sub.size <= chunk:
+        return _root_jacobian_block(case, S_, table, sub, lr_sub)
+    parts = [_root_jacobian_block(case, S_, table, sub[c0:c0 + chunk], lr_sub[c0:c0 + chunk])
+             for c0 in range(0, sub.size, chunk)]
+    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+
+
+def _root_jacobian_block(case, S_, table, sub, lr_sub):
     """dR/dpsi along the curve of roots (muzzle at the sampled height) at each root: R the horizontal range back to the
     muzzle, psi the arrival path angle; implicitly, dR/dpsi = R_psi - R_lr F_psi / F_lr.
 
