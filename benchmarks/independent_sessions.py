@@ -241,14 +241,9 @@ def _wind_case(effect, rng):
         state["proj"], state["drag"] = proj, tr.drag
         return {}
     case = hidden_effect_case(None, rng, scenario="range", _truth_hook=hook)
-    times = np.array([_radar_last(case)])
-    obs = (lambda s: _speed(s)) if axis == 0 else (lambda s: s[..., {1: 1, 2: 2}[axis]])
-    unit = ConstantWind(**{("tail", "vertical", "cross")[axis]: 1.0})
-    o_true = obs(_fly(case, state["proj"], state["drag"], wind=wind, wind_offset=gusts, times=times)).mean()
-    o_calm = obs(_fly(case, state["proj"], state["drag"], times=times)).mean()
-    o_unit = obs(_fly(case, state["proj"], state["drag"], wind=unit, times=times)).mean()
-    name = CATALOGUE[effect].params[0].name
-    values = {name: float((o_true - o_calm) / (o_unit - o_calm)), "_mean_drawn": mean, "_shear": shear}
+    (name, eq), = wind_equivalents(case, state["proj"], state["drag"], wind, gusts, at=_radar_last(case),
+                                   effects=(effect,))[effect].items()
+    values = {name: eq, "_mean_drawn": mean, "_shear": shear}
     model = (f"range-layered {('tail', 'vertical', 'cross')[axis]} wind, mean {mean:+.2f} m/s, shear {shear:+.0%} over "
              f"1 km, layers +-25 % every 125 m, gusts of each shot's own")
     return _finish(case, effect, "layered-wind", model, values)
@@ -257,14 +252,15 @@ def _wind_case(effect, rng):
 WIND_AXES = {"range_wind": ("tail", 0), "vertical_wind": ("vertical", 1), "crosswind": ("cross", 2)}
 
 
-def wind_equivalents(case, proj, drag, wind, wind_offset=None) -> dict:
+def wind_equivalents(case, proj, drag, wind, wind_offset=None, *, at=None, effects=tuple(WIND_AXES)) -> dict:
     """Per wind effect, the constant wind that gives the fitted model the truth's mean speed (range wind), height
-    (vertical) or lateral position (cross) at the last measured time: {effect: {param: m/s}}."""
-    times = np.array([max(float(r["t_s"]) for r in case["rows"] if "t_s" in r)])
+    (vertical) or lateral position (cross) at time ``at`` (default the last measured time): {effect: {param: m/s}}."""
+    times = np.array([at if at is not None else max(float(r["t_s"]) for r in case["rows"] if "t_s" in r)])
     o_true = _fly(case, proj, drag, wind=wind, wind_offset=wind_offset, times=times)
     o_calm = _fly(case, proj, drag, times=times)
     out = {}
-    for effect, (name, axis) in WIND_AXES.items():
+    for effect in effects:
+        name, axis = WIND_AXES[effect]
         o_unit = _fly(case, proj, drag, wind=ConstantWind(**{name: 1.0}), times=times)
         obs = _speed if axis == 0 else (lambda st, a=axis: st[..., a])
         out[effect] = {name: float((obs(o_true).mean() - obs(o_calm).mean()) / (obs(o_unit).mean() - obs(o_calm).mean()))}

@@ -11,7 +11,8 @@ script flies the boost three ways at 25, 35 and 45 deg in standard air, calm:
   - the rocket 6-DOF (the truth of the benchmark's rocket rows),
   - the proxy's law (thrust along the path; with and without the sessions' boost lift C_L 0.005),
   - thrust along a body axis that relaxes toward the path over a distance L (de_b/ds = (e_v - (e_v.e_b) e_b) / L,
-    the linear-aeroballistics way: angular motion scales with distance flown, not time), L = 5 ... 80 m,
+    the linear-aeroballistics way: angular motion scales with distance flown, not time), L = 5 ... 80 m: the proxy
+    itself with the boost_attitude_lag this study led to (diagnosis/effects.py),
 and prints the burn-out position and path angle. Measured (2026-12-16): 6-DOF 20.64 / 31.02 / 41.54 deg; proxy
 18.7 / 29.2 / 39.9 deg (2.1 / 1.9 / 1.7 deg low, about 2.35 deg x cos(QE), +25 m low at burn-out at 25 deg); the
 relaxing body with L = 40 m: 20.77 / 31.14 / 41.64 deg and the burn-out height within 0.7 m at all three — one
@@ -26,17 +27,20 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from reconstruct.constants import G0  # noqa: E402
+from reconstruct.diagnosis.effects import ExtendedPointMass, Setup  # noqa: E402
+from reconstruct.flight.integrate import integrate  # noqa: E402
 from reconstruct.flight.solvers import six_dof  # noqa: E402
 from reconstruct.physics.atmosphere import StandardAtmosphere  # noqa: E402
 from reconstruct.physics.environment import Environment  # noqa: E402
+from reconstruct.physics.motor import Motor  # noqa: E402
 from reconstruct.physics.wind import ConstantWind  # noqa: E402
-from reconstruct.projectiles.bullets import load_rocket, raw  # noqa: E402
+from reconstruct.projectiles.bullets import load_rocket, projectile_from_table, raw  # noqa: E402
+from reconstruct.units import to_si  # noqa: E402
 
 ROCKET = "rocket-122mm-cargo"
 V0 = 26.7
@@ -44,31 +48,21 @@ ELEVATIONS_DEG = (25.0, 35.0, 45.0)
 
 
 def proxy_boost(qe, lag_length, cl, entry, atm):
-    """Burn-out (x, y, path angle deg) of the proxy's law (lag_length 0) or a body relaxing over lag_length m."""
+    """Burn-out (x, y, path angle deg) of the diagnosis's rocket proxy (diagnosis/effects.ExtendedPointMass: the
+    bullets_db entry's mass, diameter, power-off Cd and mean thrust) with its boost_attitude_lag ``lag_length`` m
+    (0: thrust along the path) and boost lift coefficient ``cl``; dopri5 at 1e-9."""
     m = entry["motor"]
-    thrust, tb = float(m["mean_thrust"].split()[0]), float(m["burn_time"].split()[0])
-    m0, mp = float(entry["mass"].split()[0]), float(m["propellant_mass"].split()[0])
-    area = np.pi * (float(entry["diameter"].split()[0]) * 1e-3 / 2) ** 2
-    cd = np.array(entry["cd_table"], float)
-
-    def rhs(t, s):
-        _, y, vx, vy, bx, by = s
-        v = np.hypot(vx, vy)
-        ev = np.array([vx, vy]) / v
-        rho, a = (float(q[0]) for q in atm.density_and_sound_speed(np.array([y])))
-        drag = 0.5 * rho * v * v * area * np.interp(v / a, cd[:, 0], cd[:, 1])
-        eb = np.array([bx, by]) / np.hypot(bx, by)
-        along = eb if lag_length > 0 else ev
-        normal = np.array([-ev[1], ev[0]])
-        mass = m0 - mp * min(t, tb) / tb
-        acc = (thrust * along - drag * ev + 0.5 * rho * v * v * area * cl * normal) / mass - np.array([0.0, G0])
-        db = (v / lag_length) * (ev - (ev @ eb) * eb) if lag_length > 0 else np.zeros(2)
-        return [vx, vy, acc[0], acc[1], db[0], db[1]]
-
-    s0 = [0.0, 0.0, V0 * np.cos(qe), V0 * np.sin(qe), np.cos(qe), np.sin(qe)]
-    sol = solve_ivp(rhs, (0.0, tb), s0, rtol=1e-9, atol=1e-9, max_step=0.01)
-    x, y, vx, vy = sol.y[:4, -1]
-    return x, y, np.degrees(np.arctan2(vy, vx))
+    motor = Motor.from_mean(to_si(m["mean_thrust"], "force", field="mean_thrust"),
+                            to_si(m["burn_time"], "time", field="burn_time"),
+                            to_si(m["propellant_mass"], "mass", field="propellant_mass"), boost_lift_coefficient=cl)
+    proj = projectile_from_table({k: entry[k] for k in ("name", "mass", "diameter", "cd_table", "length")},
+                                 source=ROCKET)
+    st = Setup.neutral(mv=np.array([V0]), qe=np.array([qe]), azimuth=np.zeros(1))
+    st.lag_length[:] = lag_length
+    model = ExtendedPointMass(proj, atm, ConstantWind(), G0, st, motor)
+    y = integrate(model, 0.0, st.initial_state(body_axis=True), motor.burn_time, method="dopri5", rtol=1e-9,
+                  atol=1e-9, max_step=0.01).y[0]
+    return y[0], y[1], np.degrees(np.arctan2(y[4], y[3]))
 
 
 def main():

@@ -122,13 +122,6 @@ def _split(text: str) -> tuple[float, str]:
     return float(m.group(1)), m.group(2).strip().replace("^", "**")
 
 
-def _parse(text: str):
-    number, unit = _split(text)
-    if not unit:
-        return number, None
-    return number, registry().Unit(unit)
-
-
 def to_si(value, kind: str, *, field: str, source: str | None = None, allow_bare: bool = False) -> float:
     """Convert ``value`` (a string with units, or a number if ``allow_bare``) into an SI float.
 
@@ -155,7 +148,7 @@ def to_si(value, kind: str, *, field: str, source: str | None = None, allow_bare
     if exact is not None and math.isfinite(number):
         return number * exact[0] + exact[1]
     try:
-        number, unit = _parse(value)
+        unit = registry().Unit(unit_text) if unit_text else None
     except Exception:
         raise InputError(source, field, human, value) from None
     if not math.isfinite(number):
@@ -164,7 +157,7 @@ def to_si(value, kind: str, *, field: str, source: str | None = None, allow_bare
         if not allow_bare:
             raise InputError(source, field, human + " (the unit is missing)", value)
         return number
-    pint = _import_pint()   # loaded by _parse already
+    pint = _import_pint()   # loaded by registry() already
     ureg = registry()
     try:
         q = ureg.Quantity(number, unit)

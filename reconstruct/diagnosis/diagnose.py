@@ -1073,7 +1073,7 @@ def diagnose(session: Session, *, effects: list[str] | None = None, threshold: f
             grp = [win] + ties
             indist.append(Indistinguishable(effects=grp, round=rnd + 1,
                                             delta_bic={n: fits[n].bic - fw.bic for n in ties},
-                                            separate_by=_separation(ev, prob, fits, grp)))
+                                            separate_by=_separation(ev, grp, fits)))
         selected.append((win, fw))
         current = fw
         remaining = [n for n in remaining if n != win]
@@ -1118,7 +1118,7 @@ def diagnose(session: Session, *, effects: list[str] | None = None, threshold: f
         fit_quality=judge_fit(final.chi2, prob.n, final.k), outliers=find_outliers(session, prob, P_ext),
         duplicates=duplicate_rows(session, obs), excluded_rows=list(_excluded or []), unreached_rows=unplaced_info,
         evaluator=ev, final=final, nominal_prediction=P0, extended_prediction=P_ext)
-    result.confounded = confounded_pairs(ev, prob, final, {n: f for n, f in selected})
+    result.confounded = confounded_pairs(ev, final)
     say("residual structure after the best model")
     result.unexplained = assess_unexplained(session, prob, final, P_ext, fit_spec,
                                             lambda cfg: ev.predict([cfg])[0])
@@ -1337,14 +1337,14 @@ def _loso(ev: Evaluator, final: Fit, raw_nom, iterations: int = 3, keep: np.ndar
     return blk
 
 
-def _separation(ev: Evaluator, prob: Problem, fits: dict, grp: list[str], *, use_probe: bool = True) -> str:
+def _separation(ev: Evaluator, grp: list[str], fits: dict | None = None) -> str:
     """What measurement would separate the winner grp[0] from each other member: the catalogue's hint for a known
-    pair and (``use_probe``: two alternative fits) where outside the measured points their fitted models differ."""
+    pair and (given ``fits``, each member's own fit) where outside the measured points their fitted models differ."""
     a = grp[0]
     parts = []
     for b in grp[1:]:
         hint = fx.separation_hint(a, b)
-        probe = _probe_difference(ev, fits[a], fits[b]) if use_probe else None
+        probe = _probe_difference(ev, fits[a], fits[b]) if fits is not None else None
         if probe:
             parts.append(f"{a} / {b}: {probe}" + (f"; or {hint}" if hint else ""))
         elif hint:
@@ -1373,7 +1373,7 @@ def partial_canonical_correlation(J: np.ndarray, a: slice, b: slice) -> float:
     return float(min(1.0, np.linalg.svd(qa.T @ qb, compute_uv=False)[0]))
 
 
-def confounded_pairs(ev: Evaluator, prob: Problem, final: Fit, fits: dict) -> list[Confounded]:
+def confounded_pairs(ev: Evaluator, final: Fit) -> list[Confounded]:
     """Pairs of selected effects whose parameters the best model's Jacobian cannot separate
     (partial canonical correlation >= CONFOUNDED_CORRELATION); a discrete effect (a unit slip) has no column."""
     if final.jac is None or len(final.spec.names) < 2:
@@ -1384,7 +1384,7 @@ def confounded_pairs(ev: Evaluator, prob: Problem, final: Fit, fits: dict) -> li
         for b, ob, kb in lay[i + 1:]:
             rho = partial_canonical_correlation(final.jac, slice(oa, oa + ka), slice(ob, ob + kb))
             if rho >= CONFOUNDED_CORRELATION:
-                sep = _separation(ev, prob, {a: final, b: final}, [a, b], use_probe=False)
+                sep = _separation(ev, [a, b])   # one fit holds both: the catalogue's hint
                 out.append(Confounded(effects=[a, b], correlation=round(rho, 6),
                                       se_inflation=round(1.0 / math.sqrt(max(1.0 - rho * rho, 1e-12)), 3),
                                       separate_by=sep))

@@ -247,7 +247,7 @@ def _hermite_into(y0, f0, y1, f1, h, th, out):
     h10 = th ** 3 - 2 * th ** 2 + th
     h01 = -2 * th ** 3 + 3 * th ** 2
     h11 = th ** 3 - th ** 2
-    for c in range(NY):
+    for c in range(6):   # events, stops and rows are read in the coast: the body axis moves only in the boost
         out[c] = h00 * y0[c] + h10 * h * f0[c] + h01 * y1[c] + h11 * h * f1[c]
 
 
@@ -297,7 +297,10 @@ def _phase(i, t, y, t_end, dt, events, ev, floor, n, ts, ys, par, phys, flags, a
            w_vecs):
     """RK4 from (t, y) to ``t_end`` (steps of ``dt``, the last one shortened onto it), every step recorded in ts/ys
     from row ``n`` on (row n - 1 holds the start); with ``events``, stopped at the first terminal event. As
-    integrate(..., method="rk4", record=True) advances one trajectory. Returns (rows written, t, event or -1)."""
+    integrate(..., method="rk4", record=True) advances one trajectory. Returns (rows written, t, event or -1).
+    The rocket's boost (the one phase without events) carries the body axis; every other phase only x .. vz, the
+    axis held where the boost left it (its derivative is zero after burn-out and without a motor)."""
+    ny = 6 if events else NY
     K = np.empty((4, NY))
     kk = np.empty(NY)
     tmp = np.empty(NY)
@@ -316,17 +319,17 @@ def _phase(i, t, y, t_end, dt, events, ev, floor, n, ts, ys, par, phys, flags, a
         for stage in range(4):   # one call site of the inlined derivative (smaller code: compile, cache load)
             if stage == 0:
                 ts_ = t
-                for c in range(NY):
+                for c in range(ny):
                     tmp[c] = y[c]
             else:
                 w = h / 2 if stage < 3 else h
                 ts_ = t + w
-                for c in range(NY):
+                for c in range(ny):
                     tmp[c] = y[c] + w * K[stage - 1, c]
             _deriv(ts_, tmp, i, par, phys, flags, atm_tab, atm_sc, cd_grid, w_starts, w_vecs, kk)
-            for c in range(NY):
+            for c in range(ny):
                 K[stage, c] = kk[c]
-        for c in range(NY):
+        for c in range(ny):
             yn[c] = y[c] + h / 6 * (K[0, c] + 2 * K[1, c] + 2 * K[2, c] + K[3, c])
         tn = t + h
         stop = np.inf
@@ -347,17 +350,17 @@ def _phase(i, t, y, t_end, dt, events, ev, floor, n, ts, ys, par, phys, flags, a
         if stop < np.inf:
             _hermite_into(y, K[0], yn, f1, h, stop, tmp)
             t = t + stop * h
-            for c in range(NY):
+            for c in range(ny):
                 y[c] = tmp[c]
             alive = False
         else:
             t = tn
-            for c in range(NY):
+            for c in range(ny):
                 y[c] = yn[c]
         if t >= t_end - 1e-15:
             alive = False
         ts[n] = t
-        for c in range(NY):
+        for c in range(NY):   # the record holds the axis too (held in the coast)
             ys[n, c] = y[c]
         n += 1
     return n, t, stop_event
